@@ -612,3 +612,33 @@ def test_compiled_kernel_batches(mini, rng):
     b = backhoe.simulate(mini, "paper-dig", fast=True, **kw)
     np.testing.assert_allclose(b.q, a.q, atol=1e-12)
     assert b.q.shape == (3, a.t.size, 3)
+
+
+def test_compiled_kernel_equals_numpy_path_when_limits_and_stops_act(mini):
+    """Started past the bucket's stroke end and 0.2 rad off the boom's reference with stiff
+    gains: the relief limits and the end-stop both act, and the kernel still equals numpy."""
+    pytest.importorskip("numba")
+    lo, hi = backhoe.joint_limits(mini).T
+    q0 = backhoe.sample_cycle(mini, "paper-dig", dt=1e-2).q[0] + [-0.2, 0.0, 0.0]
+    q0[2] = hi[2] + 0.02
+    kw = dict(dt=1e-2, cycle_loads=False, q0=q0, gains={"kp": [400.0] * 3, "kd": [40.0] * 3})
+    a = backhoe.simulate(mini, "paper-dig", fast=False, **kw)
+    b = backhoe.simulate(mini, "paper-dig", fast=True, **kw)
+    assert a.success and b.success
+    assert (np.abs(a.tau - a.tau_command) > 1.0).any(axis=1).sum() > 10  # limited steps
+    assert ((a.q > hi) | (a.q < lo)).any(axis=1).sum() > 10  # steps past a stroke end
+    np.testing.assert_allclose(b.q, a.q, atol=1e-12)
+    np.testing.assert_allclose(b.tau, a.tau, rtol=1e-10, atol=1e-7)
+
+
+def test_compiled_kernel_equals_numpy_path_with_swing(swing):
+    """4-DOF, and a cycle whose trapezoid segments shorten the last step of a segment to fit
+    its duration (the kernel steps on the sample grid, not on a fixed dt)."""
+    pytest.importorskip("numba")
+    kw = dict(dt=1e-2, cycle_loads=False)
+    a = backhoe.simulate(swing, "work-cycle-swing", fast=False, **kw)
+    b = backhoe.simulate(swing, "work-cycle-swing", fast=True, **kw)
+    assert np.ptp(np.diff(a.t)) > 1e-6  # the grid is not uniform
+    assert a.success and b.success
+    np.testing.assert_allclose(b.q, a.q, atol=1e-12)
+    np.testing.assert_allclose(b.cylinder_force, a.cylinder_force, rtol=1e-10, atol=1e-6)

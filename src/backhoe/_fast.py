@@ -2,10 +2,13 @@
 with the controller held over each step, computed torque or PD with gravity compensation,
 relief-pressure force limits, joint-space end-stops and friction, no soil, no noise.
 
-The machine's closed forms (M and C qd + G from the Lagrange-Euler derivation, with the numbers
-substituted and common subexpressions eliminated) are printed as plain Python and compiled with
-numba, as are the cylinders' moment arms (including the bucket four-bar). numba is optional:
-without it simulate() takes its numpy path, which gives the same numbers, only slower.
+Everything in the loop is generated as straight-line code on scalars for the machine at hand
+and compiled with numba: the closed forms (M and C qd + G from the Lagrange-Euler derivation,
+with the numbers substituted and common subexpressions eliminated), the Gaussian elimination
+for qdd, and the RK4 stages, unrolled over the joints. Scalars stay in registers, which is what
+makes a step cost well under a microsecond; the same loop over small arrays ran 2-3 times
+slower. numba is optional: without it simulate() takes its numpy path, which gives the same
+numbers, only slower.
 """
 
 from __future__ import annotations
@@ -31,72 +34,74 @@ def available() -> bool:
     return numba is not None
 
 
-def _dynamics_source(machine) -> str:
-    """``dynamics(q, qd, gx, gy, gz, out)``: out[:n*n] = M row-major, out[n*n:] = C qd + G."""
-    return _source_for(machine.parameter_key(), machine)
-
+# --------------------------------------------------------------------------------------------
+# the machine's closed forms as scalar functions
+# --------------------------------------------------------------------------------------------
 
 _SOURCES: dict = {}
 
 
-def _source_for(key, machine) -> str:
-    if key in _SOURCES:
-        return _SOURCES[key]
+def _dynamics_source(machine) -> str:
+    """Source of ``dynamics(q0.., d0.., gx, gy, gz)`` -> the tuple (M row-major, C qd + G) and
+    ``gravity(q0.., gx, gy, gz)`` -> the tuple G, for this machine's numbers [SI, rad]."""
+    key = machine.parameter_key()
+    if key not in _SOURCES:
+        _SOURCES[key] = _generate(machine)
+    return _SOURCES[key]
+
+
+def _generate(machine) -> str:
     sm = lagrange.symbolic_model(machine)
     vals = {sym: float(lagrange._link_values(machine, i)[key]) for i, key, sym in sm.params}
     n = machine.n
-    M = sm.M.xreplace(vals)
-    bias = (sm.C * sp.Matrix(sm.thetad) + sm.G).xreplace(vals)
     sub = {}
-    lines = ["def dynamics(q, qd, gx, gy, gz, out):"]
+    head = []
     for i in range(n):
         off = float(machine.theta_offset[i])
-        lines.append(f"    c{i} = cos(q[{i}] + {off!r})")
-        lines.append(f"    s{i} = sin(q[{i}] + {off!r})")
-        lines.append(f"    d{i} = qd[{i}]")
+        head.append(f"    c{i} = cos(q{i} + {off!r})")
+        head.append(f"    s{i} = sin(q{i} + {off!r})")
         sub[sm.trig.c[i]] = sp.Symbol(f"c{i}")
         sub[sm.trig.s[i]] = sp.Symbol(f"s{i}")
         sub[sm.thetad[i]] = sp.Symbol(f"d{i}")
     for gs, nm in zip(sm.gravity, ("gx", "gy", "gz"), strict=True):
         sub[gs] = sp.Symbol(nm)
-    reps, reduced = sp.cse([e.xreplace(sub) for e in [*M, *bias]])
-    lines += [f"    {a} = {pycode(b)}" for a, b in reps]
-    lines += [f"    out[{k}] = {pycode(e)}" for k, e in enumerate(reduced)]
-    _SOURCES[key] = "\n".join(lines).replace("math.", "")
-    return _SOURCES[key]
+    qs = ", ".join(f"q{i}" for i in range(n))
+    ds = ", ".join(f"d{i}" for i in range(n))
+
+    def function(signature, exprs):
+        reps, reduced = sp.cse([e.xreplace(vals).xreplace(sub) for e in exprs])
+        body = [f"    {a} = {pycode(b)}" for a, b in reps]
+        ret = "    return (" + ", ".join(pycode(e) for e in reduced) + ",)"
+        return "\n".join([signature, *head, *body, ret])
+
+    M = sm.M
+    bias = sm.C * sp.Matrix(sm.thetad) + sm.G
+    src = [
+        function(f"def dynamics({qs}, {ds}, gx, gy, gz):", [*M, *bias]),
+        function(f"def gravity({qs}, gx, gy, gz):", list(sm.G)),
+    ]
+    return "\n\n\n".join(src).replace("math.", "")
 
 
-def _solve(M, b, n, A, x):
-    """x with M x = b for a small symmetric positive definite M (Gaussian elimination on the
-    scratch matrix A); nothing allocated."""
-    for r in range(n):
-        x[r] = b[r]
-        for c in range(n):
-            A[r, c] = M[r * n + c]
-    for r in range(n):
-        for j in range(r + 1, n):
-            f = A[j, r] / A[r, r]
-            for c in range(r, n):
-                A[j, c] -= f * A[r, c]
-            x[j] -= f * x[r]
-    for r in range(n - 1, -1, -1):
-        s = x[r]
-        for c in range(r + 1, n):
-            s -= A[r, c] * x[c]
-        x[r] = s / A[r, r]
+# --------------------------------------------------------------------------------------------
+# moment arms of the three cylinders (boom and arm direct, bucket through the four-bar)
+# --------------------------------------------------------------------------------------------
 
 
-def _moment_arms(q, k, off, geo, ds):
-    """ds/dtheta of (boom, arm, bucket); geo packs the cylinder and four-bar constants."""
-    for j in range(2):
-        th = q[k + j] + off[k + j]
-        c, s = math.cos(th), math.sin(th)
-        px = c * geo[j, 0] - s * geo[j, 1]
-        py = s * geo[j, 0] + c * geo[j, 1]
-        rx, ry = px - geo[j, 2], py - geo[j, 3]
-        ds[j] = (rx * (-py) + ry * px) / math.sqrt(rx * rx + ry * ry)
-    th = q[k + 2] + off[k + 2]
-    c, s = math.cos(th), math.sin(th)
+def _moment_arms(qa, qb, qc, geo):
+    """ds/dtheta [m/rad] of (boom, arm, bucket) at the DH angles (qa, qb, qc) with the offsets
+    already added; geo packs the cylinder and four-bar constants (see _geometry)."""
+    c, s = math.cos(qa), math.sin(qa)
+    px = c * geo[0, 0] - s * geo[0, 1]
+    py = s * geo[0, 0] + c * geo[0, 1]
+    rx, ry = px - geo[0, 2], py - geo[0, 3]
+    da = (rx * (-py) + ry * px) / math.sqrt(rx * rx + ry * ry)
+    c, s = math.cos(qb), math.sin(qb)
+    px = c * geo[1, 0] - s * geo[1, 1]
+    py = s * geo[1, 0] + c * geo[1, 1]
+    rx, ry = px - geo[1, 2], py - geo[1, 3]
+    db = (rx * (-py) + ry * px) / math.sqrt(rx * rx + ry * ry)
+    c, s = math.cos(qc), math.sin(qc)
     cx = c * geo[2, 0] - s * geo[2, 1]
     cy = s * geo[2, 0] + c * geo[2, 1]
     ax, ay, ls, lc = geo[3, 0], geo[3, 1], geo[3, 2], geo[3, 3]
@@ -114,141 +119,8 @@ def _moment_arms(q, k, off, geo, ds):
     rhs2 = r2x * (-cy) + r2y * cx
     kdx, kdy = -r1y * rhs2 / det, r1x * rhs2 / det
     ex, ey = kx - dx, ky - dy
-    ds[2] = (ex * kdx + ey * kdy) / math.sqrt(ex * ex + ey * ey)
-
-
-def _accel(q, qd, tau, g, stops, lo, hi, sk, sc, visc, coul, eps, out, n, ext, A, acc):
-    """Joint accelerations into `acc`, for applied torques tau."""
-    dyn_plant(q, qd, g[0], g[1], g[2], out)  # noqa: F821 - bound per machine in _jitted
-    _accel_from(out, q, qd, tau, stops, lo, hi, sk, sc, visc, coul, eps, n, ext, A, acc)
-
-
-def _accel_from(out, q, qd, tau, stops, lo, hi, sk, sc, visc, coul, eps, n, ext, A, acc):
-    """The same with M and C qd + G already evaluated into `out`."""
-    for j in range(n):
-        e = tau[j] - visc[j] * qd[j] - out[n * n + j]
-        if coul[j] != 0.0:
-            e -= coul[j] * math.tanh(qd[j] / eps)
-        if stops:
-            if q[j] > hi[j]:
-                e -= sk[j] * (q[j] - hi[j]) + sc[j] * qd[j]
-            elif q[j] < lo[j]:
-                e += sk[j] * (lo[j] - q[j]) - sc[j] * qd[j]
-        ext[j] = e
-    _solve(out, ext, n, A, acc)
-
-
-def _applied(cmd, q, k, off, geo, push, pull, limits, ds, f, tau, arm_min, record):
-    """Applied torque into `tau` after the relief-pressure limits; cylinder forces into `f`.
-
-    The moment arms are computed only when recording or when a limit may act: below
-    capacity * (the smallest |ds/dq| over the stroke range) no cylinder can saturate."""
-    for j in range(tau.shape[0]):
-        tau[j] = cmd[j]
-    if not record:
-        free = True
-        if limits:
-            for j in range(3):
-                if cmd[k + j] > push[j] * arm_min[j] or -cmd[k + j] > pull[j] * arm_min[j]:
-                    free = False
-        if free:
-            return
-    _moment_arms(q, k, off, geo, ds)
-    for j in range(3):
-        fj = cmd[k + j] / ds[j]
-        if limits:
-            fj = min(max(fj, -pull[j]), push[j])
-        f[j] = fj
-        tau[k + j] = fj * ds[j]
-
-
-def _kernel(same, q0, qd0, qref, qdref, qddref, dt, kp, kd, law, k, off, g,
-            geo, arm_min, push, pull, limits, stops, lo, hi, sk, sc, visc, coul, eps,
-            Q, QD, QDD, TAU, CMD, F):  # fmt: skip
-    N = qref.shape[0]
-    n = q0.shape[0]
-    q = q0.copy()
-    qd = qd0.copy()
-    out = np.zeros(n * n + n)
-    ds = np.zeros(3)
-    f = np.zeros(3)
-    A = np.zeros((n, n))
-    ext, cmd, tau, zero = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-    a1, a2, a3, a4 = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-    qs, v2, v3, v4 = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n)
-    h = dt
-    for i in range(N):
-        for j in range(n):
-            if not (math.isfinite(q[j]) and math.isfinite(qd[j])):
-                return i
-        # the controller, from its own model, held over the step
-        if law == 0:  # computed torque: M (qdd_ref + kd e' + kp e) + C qd + G
-            dyn_model(q, qd, g[0], g[1], g[2], out)  # noqa: F821 - bound per machine in _jitted
-            for r in range(n):
-                s = out[n * n + r]
-                for c in range(n):
-                    ac = qddref[i, c] + kd[c] * (qdref[i, c] - qd[c]) + kp[c] * (qref[i, c] - q[c])
-                    s += out[r * n + c] * ac
-                cmd[r] = s
-        else:  # PD with gravity compensation: G is the bias at zero rate
-            dyn_model(q, zero, g[0], g[1], g[2], out)  # noqa: F821 - bound per machine in _jitted
-            for r in range(n):
-                cmd[r] = (
-                    kp[r] * (qref[i, r] - q[r]) + kd[r] * (qdref[i, r] - qd[r]) + out[n * n + r]
-                )
-        _applied(cmd, q, k, off, geo, push, pull, limits, ds, f, tau, arm_min, True)
-        if same and law == 0:  # the plant's M, C qd + G at (q, qd) are already in `out`
-            _accel_from(out, q, qd, tau, stops, lo, hi, sk, sc, visc, coul, eps, n, ext, A, a1)
-        else:
-            _accel(q, qd, tau, g, stops, lo, hi, sk, sc, visc, coul, eps, out, n, ext, A, a1)
-        for j in range(n):
-            Q[i, j], QD[i, j], QDD[i, j], TAU[i, j], CMD[i, j] = q[j], qd[j], a1[j], tau[j], cmd[j]
-        for j in range(3):
-            F[i, j] = f[j]
-        if i == N - 1:
-            return N
-        for j in range(n):
-            qs[j] = q[j] + 0.5 * h * qd[j]
-            v2[j] = qd[j] + 0.5 * h * a1[j]
-        _applied(cmd, qs, k, off, geo, push, pull, limits, ds, f, tau, arm_min, False)
-        _accel(qs, v2, tau, g, stops, lo, hi, sk, sc, visc, coul, eps, out, n, ext, A, a2)
-        for j in range(n):
-            qs[j] = q[j] + 0.5 * h * v2[j]
-            v3[j] = qd[j] + 0.5 * h * a2[j]
-        _applied(cmd, qs, k, off, geo, push, pull, limits, ds, f, tau, arm_min, False)
-        _accel(qs, v3, tau, g, stops, lo, hi, sk, sc, visc, coul, eps, out, n, ext, A, a3)
-        for j in range(n):
-            qs[j] = q[j] + h * v3[j]
-            v4[j] = qd[j] + h * a3[j]
-        _applied(cmd, qs, k, off, geo, push, pull, limits, ds, f, tau, arm_min, False)
-        _accel(qs, v4, tau, g, stops, lo, hi, sk, sc, visc, coul, eps, out, n, ext, A, a4)
-        for j in range(n):
-            q[j] += h / 6 * (qd[j] + 2 * v2[j] + 2 * v3[j] + v4[j])
-            qd[j] += h / 6 * (a1[j] + 2 * a2[j] + 2 * a3[j] + a4[j])
-    return N
-
-
-@functools.lru_cache(maxsize=8)
-def _jitted(plant_source: str, model_source: str):
-    """The kernel compiled with the machine's closed forms as globals, so numba can inline them."""
-    import inspect
-
-    ns: dict = {"np": np, "math": math}
-    exec(
-        "from math import cos, sin, sqrt\n" + plant_source.replace("def dynamics", "def dyn_plant"),
-        ns,
-    )
-    exec(
-        "from math import cos, sin, sqrt\n" + model_source.replace("def dynamics", "def dyn_model"),
-        ns,
-    )
-    jit = numba.njit(cache=False, error_model="numpy")
-    for name in ("dyn_plant", "dyn_model"):
-        ns[name] = jit(ns[name])
-    for fn in (_solve, _moment_arms, _accel_from, _accel, _applied, _kernel):
-        exec(inspect.getsource(fn), ns)  # the same functions, resolving dyn_* in this namespace
-        ns[fn.__name__] = jit(ns[fn.__name__])
-    return ns["_kernel"]
+    dc = (ex * kdx + ey * kdy) / math.sqrt(ex * ex + ey * ey)
+    return da, db, dc
 
 
 def _geometry(machine) -> np.ndarray:
@@ -267,6 +139,145 @@ def _geometry(machine) -> np.ndarray:
     geo[2, 2], geo[2, 3], geo[4, 0] = fb.assembly, fixed[0], fixed[1]
     geo[3] = [fb.side_pivot[0], fb.side_pivot[1], fb.side_length, fb.connecting_length]
     return geo
+
+
+# --------------------------------------------------------------------------------------------
+# the closed loop, unrolled over the n joints
+# --------------------------------------------------------------------------------------------
+
+
+def _kernel_source(n: int) -> str:
+    """The RK4 loop for n joints, the last three driven by cylinders (see run_fast)."""
+    k = n - 3
+    J, C3 = range(n), range(3)
+    L: list[str] = []
+
+    def emit(ind, *lines):
+        L.extend("    " * ind + s for s in lines)
+
+    def names(fmt, rng=J):
+        return ", ".join(fmt.format(j=j) for j in rng)
+
+    def applied(ind, p, record):
+        """t{j} from the command u{j} after the relief-pressure limits, at the angles p{j}. The
+        moment arms are computed only when recording or when a limit may act: below capacity *
+        (the smallest |ds/dq| over the stroke range) no cylinder can saturate."""
+        emit(ind, *(f"t{j} = u{j}" for j in J))
+        if record:
+            emit(ind, "if True:")
+        else:
+            may = " or ".join(f"u{k + c} > pu{c} * am{c} or -u{k + c} > pl{c} * am{c}" for c in C3)
+            emit(ind, f"if limits and ({may}):")
+        angles = ", ".join(f"{p.format(j=k + c)} + off{k + c}" for c in C3)
+        emit(ind + 1, f"ds0, ds1, ds2 = arms({angles}, geo)")
+        for c in C3:
+            emit(ind + 1, f"w{c} = u{k + c} / ds{c}")
+            emit(ind + 1, "if limits:", f"    w{c} = min(max(w{c}, -pl{c}), pu{c})")
+            emit(ind + 1, f"t{k + c} = w{c} * ds{c}")
+            if record:
+                emit(ind + 1, f"f{c} = w{c}")
+
+    def accel(ind, p, v, a):
+        """a{j} = qdd at the state (p{j}, v{j}) under the torques t{j}; o holds M, C qd + G."""
+        for j in J:
+            pj, vj = p.format(j=j), v.format(j=j)
+            emit(
+                ind,
+                f"e{j} = t{j} - visc{j} * {vj} - o[{n * n + j}]",
+                f"if coul{j} != 0.0:",
+                f"    e{j} -= coul{j} * tanh({vj} / eps)",
+                "if stops:",
+                f"    if {pj} > hi{j}:",
+                f"        e{j} -= sk{j} * ({pj} - hi{j}) + sc{j} * {vj}",
+                f"    elif {pj} < lo{j}:",
+                f"        e{j} += sk{j} * (lo{j} - {pj}) - sc{j} * {vj}",
+            )
+        # Gaussian elimination on the symmetric positive definite M, no pivoting
+        emit(ind, *(f"A{r}{c} = o[{r * n + c}]" for r in J for c in J))
+        for r in J:
+            for j in range(r + 1, n):
+                emit(ind, f"fac = A{j}{r} / A{r}{r}")
+                emit(ind, *(f"A{j}{c} -= fac * A{r}{c}" for c in range(r + 1, n)))
+                emit(ind, f"e{j} -= fac * e{r}")
+        for r in reversed(J):
+            terms = "".join(f" - A{r}{c} * {a.format(j=c)}" for c in range(r + 1, n))
+            emit(ind, f"{a.format(j=r)} = (e{r}{terms}) / A{r}{r}")
+
+    emit(
+        0,
+        "def _kernel(same, q_0, qd_0, T, qref, qdref, qddref, kp, kd, law, off, g, geo, arm_min,"
+        " push, pull, limits, stops, lo, hi, sk, sc, visc, coul, eps, Q, QD, QDD, TAU, CMD, F):",
+    )
+    emit(1, "N = qref.shape[0]", "gx, gy, gz = g[0], g[1], g[2]")
+    for name, arr in (("kp", "kp"), ("kd", "kd"), ("off", "off"), ("lo", "lo"), ("hi", "hi"),
+                      ("sk", "sk"), ("sc", "sc"), ("visc", "visc"), ("coul", "coul"),
+                      ("q", "q_0"), ("v", "qd_0")):  # fmt: skip
+        emit(1, f"{names(name + '{j}')} = {names(arr + '[{j}]')}")
+    for name, arr in (("pu", "push"), ("pl", "pull"), ("am", "arm_min")):
+        emit(1, f"{names(name + '{j}', C3)} = {names(arr + '[{j}]', C3)}")
+    emit(1, "f0 = f1 = f2 = 0.0")
+    emit(1, "for i in range(N):")
+    finite = " and ".join(f"isfinite(q{j}) and isfinite(v{j})" for j in J)
+    emit(2, f"if not ({finite}):", "    return i")
+    state = names("q{j}") + ", " + names("v{j}")
+    # the controller, from its own model, held over the step
+    emit(2, "if law == 0:  # computed torque: M (qdd_ref + kd e' + kp e) + C qd + G")
+    emit(3, f"o = dyn_model({state}, gx, gy, gz)")
+    for j in J:
+        emit(
+            3,
+            f"r{j} = qddref[i, {j}] + kd{j} * (qdref[i, {j}] - v{j}) + kp{j} * (qref[i, {j}] - q{j})",
+        )
+    for r in J:
+        emit(3, f"u{r} = o[{n * n + r}]" + "".join(f" + o[{r * n + c}] * r{c}" for c in J))
+    emit(2, "else:  # PD with gravity compensation")
+    emit(3, f"gm = grav_model({names('q{j}')}, gx, gy, gz)")
+    for j in J:
+        emit(3, f"u{j} = kp{j} * (qref[i, {j}] - q{j}) + kd{j} * (qdref[i, {j}] - v{j}) + gm[{j}]")
+    applied(2, "q{j}", record=True)
+    emit(2, "if not (same and law == 0):  # else the plant's M, C qd + G at (q, qd) are in o")
+    emit(3, f"o = dyn_plant({state}, gx, gy, gz)")
+    accel(2, "q{j}", "v{j}", "a1_{j}")
+    for j in J:
+        emit(2, f"Q[i, {j}], QD[i, {j}], QDD[i, {j}] = q{j}, v{j}, a1_{j}")
+        emit(2, f"TAU[i, {j}], CMD[i, {j}] = t{j}, u{j}")
+    emit(2, "F[i, 0], F[i, 1], F[i, 2] = f0, f1, f2")
+    emit(2, "if i == N - 1:", "    return N")
+    emit(2, "h = T[i + 1] - T[i]  # the sample grid shortens steps to fit segment durations")
+    # the Runge-Kutta stages s = 2, 3, 4 with the command held
+    for s, step, vel in ((2, "0.5 * h", "v{j}"), (3, "0.5 * h", "y2_{j}"), (4, "h", "y3_{j}")):
+        for j in J:
+            emit(2, f"x{j} = q{j} + {step} * {vel.format(j=j)}")
+            emit(2, f"y{s}_{j} = v{j} + {step} * a{s - 1}_{j}")
+        applied(2, "x{j}", record=False)
+        emit(2, f"o = dyn_plant({names('x{j}')}, {names(f'y{s}_{{j}}')}, gx, gy, gz)")
+        accel(2, "x{j}", f"y{s}_{{j}}", f"a{s}_{{j}}")
+    for j in J:
+        emit(2, f"q{j} += h / 6 * (v{j} + 2 * y2_{j} + 2 * y3_{j} + y4_{j})")
+        emit(2, f"v{j} += h / 6 * (a1_{j} + 2 * a2_{j} + 2 * a3_{j} + a4_{j})")
+    emit(1, "return N")
+    return "\n".join(L)
+
+
+@functools.lru_cache(maxsize=8)
+def _jitted(n: int, plant_source: str, model_source: str):
+    """The kernel for n joints compiled with the machine's closed forms as globals."""
+    ns: dict = {}
+    pre = "from math import cos, sin, sqrt, tanh, isfinite\n"
+    exec(pre + plant_source.replace("def dynamics", "def dyn_plant"), ns)
+    exec(pre + model_source.replace("def dynamics", "def dyn_model").replace(
+        "def gravity", "def grav_model"), ns)  # fmt: skip
+    import inspect
+
+    exec("import math\n" + inspect.getsource(_moment_arms).replace("_moment_arms", "arms"), ns)
+    exec(pre + _kernel_source(n), ns)
+    jit = numba.njit(cache=False, error_model="numpy")
+    for name in ("dyn_plant", "dyn_model", "grav_model", "arms", "_kernel"):
+        if name == "dyn_model" and model_source == plant_source:
+            ns[name] = ns["dyn_plant"]  # compiled once
+        else:
+            ns[name] = jit(ns[name])
+    return ns["_kernel"]
 
 
 @functools.lru_cache(maxsize=16)
@@ -288,11 +299,11 @@ def _arm_min(machine):
     return _arm_min_for(machine.parameter_key(), machine)
 
 
-def run_fast(machine, model, ref, q0, qd0, dt, law, kp, kd, force_limits, end_stops, stop_k, stop_c, lo, hi):  # fmt: skip
+def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k, stop_c, lo, hi):  # fmt: skip
     """The compiled RK4 loop for one rollout; returns (N run, Q, QD, QDD, TAU, CMD, F)."""
     plant_src = _dynamics_source(machine)
     model_src = plant_src if model is machine else _dynamics_source(model)
-    kernel = _jitted(plant_src, model_src)
+    kernel = _jitted(machine.n, plant_src, model_src)
     hyd = machine.hydraulics
     N, n = ref.q.shape
     Q, QD, QDD, TAU, CMD = (np.zeros((N, n)) for _ in range(5))
@@ -300,9 +311,9 @@ def run_fast(machine, model, ref, q0, qd0, dt, law, kp, kd, force_limits, end_st
     push = np.array([c.push_capacity for c in hyd.cylinders])
     pull = np.array([c.pull_capacity for c in hyd.cylinders])
     ran = kernel(
-        model_src == plant_src, np.array(q0, float), np.array(qd0, float), ref.q, ref.qd, ref.qdd, float(dt),
+        model_src == plant_src, np.array(q0, float), np.array(qd0, float), ref.t, ref.q, ref.qd, ref.qdd,
         np.asarray(kp, float), np.asarray(kd, float), 0 if law == "computed-torque" else 1,
-        machine.n - 3, np.asarray(machine.theta_offset, float), np.asarray(machine.gravity, float),
+        np.asarray(machine.theta_offset, float), np.asarray(machine.gravity, float),
         _geometry(machine), _arm_min(machine), push, pull, bool(force_limits), bool(end_stops),
         np.asarray(lo, float), np.asarray(hi, float), np.asarray(stop_k, float), np.asarray(stop_c, float),
         np.asarray(machine.friction_viscous, float), np.asarray(machine.friction_coulomb, float), 1e-3,

@@ -439,7 +439,7 @@ def simulate(
         shortest = N
         for j in range(B):  # the kernel runs one rollout at a time
             ran, Qf, QDf, QDDf, TAUf, CMDf, Ff = _fast.run_fast(
-                machine, model if model is not None else machine, ref, q[j], qd[j], dt, controller,
+                machine, model if model is not None else machine, ref, q[j], qd[j], controller,
                 ctrl.kp, ctrl.kd, force_limits, end_stops, plant.stop_k, plant.stop_c, plant.lo,
                 plant.hi,
             )  # fmt: skip
