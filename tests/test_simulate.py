@@ -553,15 +553,9 @@ def test_bad_input(mini, kwargs, match):
 # --------------------------------------------------------------------------------------------
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="BUG (simulate, solve_ivp branch): after the integration the outputs (tau, "
-    "tau_command, cylinder_force, qdd) are recomputed by calling the controller again; a "
-    "stateful controller (CylinderPID with ki > 0) then uses the integral accumulated over the "
-    "whole run (its _last_t is the end time, so it is not reset), and the reported torque at "
-    "t = 0 is G(q0) + ~200 N m instead of G(q0) (rk4 reports G(q0) exactly).",
-)
 def test_cylinder_pid_integral_reported_solve_ivp(mini):
+    """Once a bug: the outputs were re-evaluated after the run with the controller's final
+    integral. Now a continuous controller's integral is a state of the ODE."""
     a, b = _pose(mini, 0.3), _pose(mini, 0.4)
     cyc = _joint_cycle(mini, [a, ("quintic", 0.2, b)])
     r = backhoe.simulate(
@@ -642,3 +636,53 @@ def test_compiled_kernel_equals_numpy_path_with_swing(swing):
     assert a.success and b.success
     np.testing.assert_allclose(b.q, a.q, atol=1e-12)
     np.testing.assert_allclose(b.cylinder_force, a.cylinder_force, rtol=1e-10, atol=1e-6)
+
+
+def test_continuous_cylinder_pid_integral_is_a_state(mini):
+    """A continuous cylinder PID (ki > 0) is one ODE whether RK4 (hold=False) or DOP853 integrates
+    it: its integral is a state of both, so the two agree to the RK4 error. (Before, the PID
+    summed its integral from the stage times it was called at, which RK4's stages revisit.)"""
+    a, b = _pose(mini, 0.3), _pose(mini, 0.4)
+    cyc = _joint_cycle(mini, [a, ("quintic", 0.5, b)])
+    kw = dict(gains={"kp": 2e6, "kd": 2e5, "ki": 2e7}, dt=1e-3, cycle_loads=False)
+    rk = backhoe.simulate(mini, cyc, "cylinder-pid", hold=False, **kw)
+    iv = backhoe.simulate(mini, cyc, "cylinder-pid", integrator="solve_ivp", **kw)
+    assert rk.success and iv.success
+    err = np.abs(rk.q - iv.q).max()
+    track = np.abs(iv.q - iv.q_ref).max()
+    assert err < 1e-3 * track, (err, track)
+
+
+# --------------------------------------------------------------------------------------------
+# many rollouts: per-rollout gains and soils
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("fast", [False, True])
+def test_per_rollout_gains_equal_single_runs(mini, fast):
+    """Gains of shape (B, n) run B rollouts, each as if simulated alone with its own gains."""
+    if fast:
+        pytest.importorskip("numba")
+    kp = np.array([[100.0] * 3, [25.0] * 3, [400.0, 100.0, 9.0]])
+    kd = 2 * np.sqrt(kp)
+    kw = dict(dt=1e-2, cycle_loads=False, fast=fast)
+    q0 = backhoe.sample_cycle(mini, "paper-dig", dt=1e-2).q[0] + [0.05, -0.05, 0.05]
+    batch = backhoe.simulate(mini, "paper-dig", gains={"kp": kp, "kd": kd}, q0=q0, **kw)
+    assert batch.q.shape[0] == 3
+    for j in range(3):
+        one = backhoe.simulate(mini, "paper-dig", gains={"kp": kp[j], "kd": kd[j]}, q0=q0, **kw)
+        np.testing.assert_allclose(batch.q[j], one.q, atol=1e-12)
+    # the gains matter: after the initial offset decays, the softest rollout tracks worst
+    late = batch.t > 1.0
+    err = np.abs(batch.q - batch.q_ref)[:, late].max(axis=(1, 2))
+    assert err[1] > 2 * err[0]
+
+
+def test_rollout_counts_must_agree(mini):
+    q0 = np.tile(backhoe.sample_cycle(mini, "paper-dig", dt=1e-2).q[0], (2, 1))
+    with pytest.raises(
+        backhoe.BackhoeError, match="disagree on their number.*q0/qd0 gives 2.*gains gives 3"
+    ):
+        backhoe.simulate(mini, "paper-dig", dt=1e-2, q0=q0, gains={"kp": np.full((3, 3), 100.0)})
+    with pytest.raises(backhoe.BackhoeError, match=r"gain `kd` must be .*\(B, 3\)"):
+        backhoe.simulate(mini, "paper-dig", dt=1e-2, gains={"kd": [1.0, 2.0]})

@@ -1,6 +1,7 @@
 """Soil-tool force models: classical limits, independent re-derivations, a second implementation
 of Balovnev's formula, properties (zero at zero depth, monotonic, friction direction), errors."""
 
+import dataclasses
 import math
 import tomllib
 from importlib import resources
@@ -9,6 +10,7 @@ import numpy as np
 import pytest
 
 from backhoe import InputError, ResistiveForce
+from backhoe.cycle import analyze_cycle
 from backhoe.soil import (
     BucketGeometry,
     ConstantResistance,
@@ -19,7 +21,9 @@ from backhoe.soil import (
     soil_force,
     soil_from_dict,
     soil_names,
+    stack_soils,
 )
+from backhoe.soil.interaction import Terrain, soil_along_path, soil_state
 
 RAD = np.radians
 LOAM = Soil(gamma=15e3, c=20e3, c_a=0.0, phi=RAD(20), delta=RAD(10), name="loam")
@@ -408,3 +412,178 @@ def test_bad_soil_and_bucket():
         soil_force("balovnev", SANDY, 0.2, 0.5, 0.7, bucket=BUCKET)
     with pytest.raises(InputError, match="`delta` <= `phi`"):
         soil_force("balovnev", Soil(15e3, 0, 0, 0.2, 0.3), 0.2, 0.6, 0.7, bucket=BUCKET)
+
+
+# --- batched soils (stack_soils): one soil_force call for B soils --------------------------------
+
+
+def presets(with_blow_count=False):
+    """The built-in soils; none carries a DorNII blow count, so for Zelenin each gets its own
+    illustrative one (3, 4, 5, ... blows), as docs/soil.md suggests with dataclasses.replace."""
+    soils = [load_soil(n) for n in soil_names()]
+    if with_blow_count:
+        soils = [dataclasses.replace(s, blow_count=3.0 + i) for i, s in enumerate(soils)]
+    return soils
+
+
+def assert_same_result(batch, one, index):
+    # every output of one scalar call equals element `index` of the batched call, 1e-12 relative
+    for f in ("force", "horizontal", "vertical", "failure_angle"):
+        np.testing.assert_allclose(getattr(batch, f)[index], getattr(one, f), rtol=1e-12, atol=0)
+    assert batch.terms.keys() == one.terms.keys()
+    for k in one.terms:
+        np.testing.assert_allclose(batch.terms[k][index], one.terms[k], rtol=1e-12, atol=0)
+
+
+@pytest.mark.parametrize("model", ["mckyes", "balovnev", "zelenin"])
+def test_stacked_presets_equal_a_loop_of_scalar_calls(model, mini, rng):
+    soils = presets(with_blow_count=model == "zelenin")
+    B = len(soils)
+    bucket = mini.bucket.geometry
+    extra = {"bucket": bucket} if model == "balovnev" else {}
+    # per-soil depth, rake and surcharge, one of them above ground (zero force)
+    d = rng.uniform(0.02, 0.5, B)
+    d[1] = -0.05
+    a = rng.uniform(RAD(20), RAD(90), B)
+    q = rng.uniform(0.0, 5e3, B)
+    batch = soil_force(model, stack_soils(soils), d, bucket.width, a, surcharge=q, **extra)
+    assert batch.force.shape == (B,)
+    for i, s in enumerate(soils):
+        one = soil_force(model, s, d[i], bucket.width, a[i], surcharge=q[i], **extra)
+        assert_same_result(batch, one, i)
+    assert batch.force[1] == 0.0 and np.all(batch.force[d > 0] > 0)
+    # depths of shape (3, B) broadcast with the batch (B,) like a trailing axis: the FEE's
+    # failure-angle grid is appended after it, so this checks the soil arrays are expanded too
+    d2 = rng.uniform(0.02, 0.5, (3, B))
+    batch2 = soil_force(model, stack_soils(soils), d2, bucket.width, a, **extra)
+    assert batch2.force.shape == (3, B)
+    for j in range(3):
+        for i, s in enumerate(soils):
+            one = soil_force(model, s, d2[j, i], bucket.width, a[i], **extra)
+            assert_same_result(batch2, one, (j, i))
+
+
+def test_batched_constant_resistance_equals_a_loop():
+    # ConstantResistance takes arrays too: each element splits its own force by its own angle
+    forces, angles = np.array([7626.0, 3e3, 0.0]), np.array([0.1, 0.3, -0.2])
+    d = np.array([0.1, 0.0, 0.2])
+    batch = soil_force("constant", ConstantResistance(forces, angles), d, 0.6, RAD(45))
+    for i in range(3):
+        one = soil_force("constant", ConstantResistance(forces[i], angles[i]), d[i], 0.6, RAD(45))
+        assert_same_result(batch, one, i)
+    assert batch.force.tolist() == [7626.0, 0.0, 0.0]
+
+
+def test_soil_state_with_stacked_soils_equals_row_by_row(mini):
+    """soil_state on B rollouts with one soil each (rows of q, qd) equals B one-row calls."""
+    dig = analyze_cycle(mini, "work-cycle", dt=0.05, soil="loam", terrain="flat:-0.6")
+    rows = np.r_[np.flatnonzero(dig.soil.cutting)[::6], np.flatnonzero(~dig.soil.cutting)[::40]]
+    q, qd = dig.trajectory.q[rows], dig.trajectory.qd[rows]
+    B = rows.size
+    pv = np.linspace(0.0, mini.bucket.heaped_capacity, B)  # payload, hence surcharge, per row
+    terrain = Terrain.flat(-0.6)
+    # the preset's bucket states no Zelenin coefficient, which soil_state's Zelenin call needs
+    machine = dataclasses.replace(
+        mini, bucket=dataclasses.replace(mini.bucket, zelenin_coefficient=1.2)
+    )
+    for model in ("mckyes", "balovnev", "zelenin", "constant"):
+        if model == "constant":
+            soils = [ConstantResistance(1e3 * (i + 1), 0.05 * i) for i in range(B)]
+            batch = ConstantResistance([s.force for s in soils], [s.split_angle for s in soils])
+        else:
+            base = presets(with_blow_count=model == "zelenin")
+            soils = [base[i % len(base)] for i in range(B)]
+            batch = stack_soils(soils)
+        F, rate = soil_state(machine, q, qd, batch, model, terrain, pv)
+        assert F.shape == (B, 3) and rate.shape == (B,)
+        scale = np.abs(F).max()
+        for i in range(B):
+            one = slice(i, i + 1)
+            Fi, ri = soil_state(machine, q[one], qd[one], soils[i], model, terrain, pv[one])
+            np.testing.assert_allclose(F[i], Fi[0], rtol=1e-12, atol=1e-12 * scale)
+            np.testing.assert_allclose(rate[i], ri[0], rtol=1e-12, atol=0)
+        cut = np.linalg.norm(F, axis=1) > 0
+        assert 5 < cut.sum() < B  # the batch both cuts and misses, so the check is not vacuous
+    # soil_along_path follows one trajectory, so it takes one soil only
+    with pytest.raises(InputError, match="must be a single soil for soil_along_path"):
+        soil_along_path(mini, dig.trajectory, stack_soils(presets()), "mckyes", terrain)
+
+
+def test_stack_soils_fields():
+    soils = presets()
+    s = stack_soils(soils)
+    # each field is a read-only float array (B,), element i from soils[i]
+    for n in ("gamma", "c", "c_a", "phi", "delta"):
+        v = getattr(s, n)
+        assert v.shape == (len(soils),) and v.dtype == float and not v.flags.writeable
+        assert v.tolist() == [getattr(x, n) for x in soils]
+    assert s.batch_shape == (len(soils),) and s.name == ",".join(soil_names())
+    assert s.blow_count is None  # no preset has one
+    # blow_count stacks only when every soil has one
+    bc = presets(with_blow_count=True)
+    assert stack_soils(bc).blow_count.tolist() == [3.0 + i for i in range(len(bc))]
+    assert stack_soils([bc[0], soils[1]]).blow_count is None
+    # stacking batches concatenates them
+    assert stack_soils([s, LOAM]).gamma.tolist() == [*s.gamma.tolist(), LOAM.gamma]
+    # a single soil keeps Python floats; a batch compares by value but is not hashable
+    assert type(LOAM.phi) is float and LOAM.batch_shape == ()
+    assert s == stack_soils(soils) and s != stack_soils(soils[::-1]) and s != LOAM
+    with pytest.raises(TypeError, match="unhashable"):
+        hash(s)
+
+
+@pytest.mark.parametrize(
+    "kwargs,message",
+    [
+        (
+            {"gamma": [15e3, -1.0]},
+            "Soil `gamma` must be > 0 N/m^3 (unit weight); got -1.0 at index 1",
+        ),
+        ({"c": [0.0, 1.0, -5.0]}, "Soil `c` must be >= 0 Pa; got -5.0 at index 2"),
+        ({"phi": [0.3, 2.0]}, "Soil `phi` must be in [0, pi/2) rad; got 2.0 at index 1"),
+        ({"delta": [np.nan, 0.1]}, "Soil `delta` must be finite; got nan at index 0"),
+        ({"c_a": [0.0, "x"]}, "Soil `c_a` must be a real number; got 'x' at index 1"),
+        ({"blow_count": [3.0, 0.0]}, "Soil `blow_count` must be > 0 or None; got 0.0 at index 1"),
+        ({"gamma": [15e3, 16e3], "c": [0.0, 1.0, 2.0]}, "Soil array fields must broadcast"),
+        ({"gamma": []}, "Soil `gamma` must not be an empty array"),
+    ],
+)
+def test_bad_element_in_a_batch_one_line_error(kwargs, message):
+    # a batched Soil is validated elementwise: the message names the field, the first bad value
+    # and its index, on one line
+    args = {"gamma": 15e3, "c": 0.0, "c_a": 0.0, "phi": 0.6, "delta": 0.3, **kwargs}
+    with pytest.raises(InputError) as e:
+        Soil(**args)
+    assert message in str(e.value) and "\n" not in str(e.value)
+
+
+def test_batched_model_checks_name_the_bad_soil():
+    ok = Soil(15e3, 0.0, 0.0, 0.6, 0.3)
+    # Balovnev needs phi > 0 and delta <= phi in every soil of the batch
+    with pytest.raises(InputError, match=r"needs Soil `phi` > 0 rad; got 0.0 at index 1"):
+        soil_force(
+            "balovnev",
+            stack_soils([ok, Soil(15e3, 1e3, 0, 0.0, 0.0)]),
+            0.2,
+            0.6,
+            0.7,
+            bucket=BUCKET,
+        )
+    with pytest.raises(
+        InputError, match=r"`delta` <= `phi`; got delta=0.3, phi=0.2 rad at index 0"
+    ):
+        soil_force(
+            "balovnev", stack_soils([Soil(15e3, 0, 0, 0.2, 0.3), ok]), 0.2, 0.6, 0.7, bucket=BUCKET
+        )
+    # Zelenin needs a blow count for the whole batch
+    with pytest.raises(InputError, match="needs Soil `blow_count`"):
+        soil_force("zelenin", stack_soils([SANDY, ok]), 0.2, 0.6, 0.7)
+    # the batch must broadcast with depth / rake / surcharge
+    with pytest.raises(
+        InputError, match=r"do not broadcast with the batched `soil` \(batch shape \(2,\)\)"
+    ):
+        soil_force("mckyes", stack_soils([ok, ok]), [0.1, 0.2, 0.3], 0.6, 0.7)
+    with pytest.raises(InputError, match="must be a non-empty sequence of Soil"):
+        stack_soils([])
+    with pytest.raises(InputError, match=r"`soils\[1\]` must be a Soil; got ConstantResistance"):
+        stack_soils([ok, ConstantResistance(1.0, 0.0)])

@@ -19,16 +19,43 @@ import numpy as np
 from .dynamics import api as dyn
 from .errors import InputError
 
-__all__ = ["ComputedTorque", "PDGravity", "CylinderPID", "make_controller", "CONTROLLERS"]
+__all__ = [
+    "ComputedTorque",
+    "PDGravity",
+    "CylinderPID",
+    "make_controller",
+    "gain_batch",
+    "CONTROLLERS",
+]
 
 CONTROLLERS = ("computed-torque", "pd-gravity", "cylinder-pid")
 
 
 def _gains(name, value, n):
-    arr = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+    """(n,) gains, or (B, n) for one set per rollout (a Monte Carlo over gains)."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 2 and arr.shape[1] == n and arr.shape[0] > 0:
+        arr = arr.copy()
+    elif arr.ndim <= 1 and arr.size in (1, n):
+        arr = np.broadcast_to(arr, (n,)).copy()
+    else:
+        raise InputError(
+            f"gain `{name}` must be one value, {n} values or a (B, {n}) array of one row per "
+            f"rollout; got shape {arr.shape}"
+        )
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
         raise InputError(f"gain `{name}` must be finite and >= 0 for each joint; got {value}")
     return arr
+
+
+def gain_batch(controller) -> int | None:
+    """The number of rollouts B a controller's gains are given for, or None (shared gains)."""
+    sizes = {
+        g.shape[0] for g in vars(controller).values() if isinstance(g, np.ndarray) and g.ndim == 2
+    }
+    if len(sizes) > 1:
+        raise InputError(f"per-rollout gains disagree on the number of rollouts: {sorted(sizes)}")
+    return sizes.pop() if sizes else None
 
 
 @dataclass
@@ -77,25 +104,30 @@ class CylinderPID:
     _integral: np.ndarray | None = field(default=None, repr=False)
     _last_t: float | None = field(default=None, repr=False)
 
-    def __call__(self, t, q, qd, ref):
+    #: size of the controller's own state (the integral of the stroke error) for simulators
+    #: that integrate it with the plant: see `error` and `law`
+    state_size = 3
+
+    def error(self, q, ref):
+        """The stroke error e_s = s_ref - s (B, 3) [m]: the time derivative of the integral."""
+        from .hydraulics import api as hyd
+
+        return hyd.cylinder_lengths(self.model, ref[0]) - hyd.cylinder_lengths(self.model, q)
+
+    def law(self, t, q, qd, ref, integral):
+        """tau (B, n) [N m] for the integral of e_s given as `integral` (B, 3) [m s]."""
         from .hydraulics import api as hyd
 
         q_ref, qd_ref, _ = ref
         k = self.model.n - 3
         J = hyd.cylinder_jacobian(self.model, q)  # (B, 3, n)
-        s, s_ref = hyd.cylinder_lengths(self.model, q), hyd.cylinder_lengths(self.model, q_ref)
+        e = self.error(q, ref)
         sd = np.einsum("bcn,bn->bc", J, qd)
         sd_ref = np.einsum("bcn,bn->bc", hyd.cylinder_jacobian(self.model, q_ref), qd_ref)
-        e = s_ref - s
-        if self._integral is None:
-            self._integral = np.zeros_like(e)
-        if self._last_t is not None and t > self._last_t:
-            self._integral = self._integral + e * (t - self._last_t)
-        self._last_t = t
         G = dyn.gravity_torque(self.model, q, method="lagrange-euler")
         f = (
             self.kp * e
-            + self.ki * self._integral
+            + self.ki * integral
             + self.kd * (sd_ref - sd)
             + G[:, k:] / J[:, np.arange(3), k + np.arange(3)]
         )
@@ -107,6 +139,17 @@ class CylinderPID:
                 + G[:, 0]
             )
         return tau
+
+    def __call__(self, t, q, qd, ref):
+        """The digital form, called once per control step in time order: the integral is the
+        running sum of e_s times the time since the previous call (backward rectangles)."""
+        e = self.error(q, ref)
+        if self._integral is None:
+            self._integral = np.zeros_like(e)
+        if self._last_t is not None and t > self._last_t:
+            self._integral = self._integral + e * (t - self._last_t)
+        self._last_t = t
+        return self.law(t, q, qd, ref, self._integral)
 
 
 # default gains (docs/simulation.md): error dynamics with natural frequency 10 rad/s, critical damping

@@ -15,8 +15,10 @@ The plant is the rigid machine (Lagrange-Euler closed forms) driven by joint tor
   model, each cycle segment's constant resistive force (its `load`).
 
 With solve_ivp the controller (and any measurement noise) is evaluated at every right-hand-side
-call, and the recorded ``tau_command`` is re-evaluated at the output times; a cylinder PID's
-integral is exact only with rk4 and ``hold=True``.
+call, and the recorded ``tau_command`` is re-evaluated at the output times. A controller with a
+state of its own (the cylinder PID's integral of the stroke error) keeps it itself when it is
+digital (rk4, ``hold=True``: a running sum, one term per control step); when it is continuous
+(solve_ivp, or rk4 with ``hold=False``) that state is integrated with the plant's.
 
 Integrators: ``"rk4"`` (fixed step `dt`, the controller sampled at each step and held over it,
 i.e. a controller running at 1/dt) and ``"solve_ivp"`` (scipy's adaptive RK45/DOP853 with the
@@ -177,20 +179,10 @@ class _Plant:
             F, rate = soil_state(self.m, q, qd, self.soil, self.soil_model, self.terrain, payload)
             ext = ext - dyn._load_torque(self.m, q, F, self.conv)
             mass = self.density * payload
-            if np.any(mass > 0):
-                from .dynamics.newton_euler import rnea
-
-                n = self.m.n
-                Mu = np.stack(
-                    [
-                        rnea(self.unit, q, None, np.eye(n)[j][None].repeat(q.shape[0], 0), None)
-                        for j in range(n)
-                    ],
-                    -1,
-                )
-                hu = rnea(self.unit, q, qd, None, self.g)
-                M = M + mass[:, None, None] * Mu
-                bias = bias + mass[:, None] * hu
+            if np.any(mass > 0):  # the payload: a point mass, M and C qd + G per kilogram
+                unit = lagrange.compiled_model(self.unit)
+                M = M + mass[:, None, None] * unit.mass(th)
+                bias = bias + mass[:, None] * unit.tau(th, qd, np.zeros_like(q), self.g)
             rate = np.where(payload >= self.capacity, 0.0, rate)
         qdd = np.linalg.solve(M, (ext - bias)[..., None])[..., 0]
         return qdd, F, rate
@@ -206,6 +198,24 @@ class _Plant:
             + self.stop_k * under
             - self.stop_c * qd * ((over > 0) | (under > 0))
         )
+
+
+def _soils(soil):
+    """(the soil for the plant, or None; the number of rollouts a list of soils is for, or None).
+
+    A list or tuple of soils (objects or preset names) gives one soil per rollout, stacked into
+    one Soil with (B,) parameter arrays so that the soil models run once for the whole batch."""
+    from .soil import load_soil
+
+    if soil is None:
+        return None, None
+    if isinstance(soil, list | tuple):
+        if not soil:
+            raise InputError("`soil` is an empty list; give one soil per rollout, or one soil")
+        from .soil import stack_soils
+
+        return stack_soils([load_soil(x) if isinstance(x, str) else x for x in soil]), len(soil)
+    return (load_soil(soil) if isinstance(soil, str) else soil), None
 
 
 def _reference(machine, cycle, dt):
@@ -293,7 +303,7 @@ def simulate(
         A numerical failure (non-finite state, solver failure) is reported with success False and
         the message; it does not raise.
     """
-    from .control import make_controller
+    from .control import gain_batch, make_controller
 
     if integrator not in INTEGRATORS:
         raise InputError(f"`integrator` must be one of {INTEGRATORS}; got {integrator!r}")
@@ -321,17 +331,14 @@ def simulate(
         qd0 = np.zeros(n) if ref is None else ref.qd[0]
     b, single, B = dyn._batches(machine, q0=q0, qd0=qd0)
     q, qd = b["q0"].copy(), b["qd0"].copy()
-    B = q.shape[0]
     terrain_obj = None
-    soil_obj = soil
+    soil_obj, soil_batch = _soils(soil)
     if soil is not None:
-        from .soil import load_soil
         from .soil.interaction import Terrain, parse_terrain
 
         if terrain is None:
             raise InputError("`terrain` is required with `soil` (e.g. 'flat:-0.6')")
         terrain_obj = terrain if isinstance(terrain, Terrain) else parse_terrain(terrain)
-        soil_obj = load_soil(soil) if isinstance(soil, str) else soil
         machine.require_bucket()
     stop_omega = min(STOP_OMEGA, 0.5 / dt) if integrator == "rk4" else STOP_OMEGA
     plant = _Plant(machine, soil_obj, soil_model, terrain_obj, force_limits, end_stops, stop_omega)
@@ -341,6 +348,21 @@ def simulate(
         ctrl = controller
     else:
         ctrl = make_controller(controller, model if model is not None else machine, gains)
+    # the rollouts: one per row of q0 / qd0, of per-rollout gains, of a list of soils
+    batches = {"q0/qd0": None if single else q.shape[0], "soil": soil_batch}
+    batches["gains"] = gain_batch(ctrl) if ctrl is not None and not callable(controller) else None
+    sizes = {v for v in batches.values() if v is not None}
+    if len(sizes) > 1:
+        raise InputError(
+            "the rollouts disagree on their number: "
+            + ", ".join(f"{k} gives {v}" for k, v in batches.items() if v is not None)
+        )
+    if sizes:
+        B = sizes.pop()
+        single = False
+        if q.shape[0] != B:  # one initial state for every rollout
+            q, qd = np.repeat(q, B, axis=0), np.repeat(qd, B, axis=0)
+    B = q.shape[0]
     rng = np.random.default_rng(seed)
 
     def load_at(t):
@@ -390,18 +412,26 @@ def simulate(
         ar = (1 - u) * r.qdd[i] + u * r.qdd[i + 1]
         return tuple(np.broadcast_to(x, (B, n)) for x in (qr, vr, ar))
 
-    def command_at(t, q, qd):
-        return command(t, None, q, qd)
+    # a continuous controller with a state of its own (the cylinder PID's integral) has that
+    # state integrated with the plant's; a digital one (rk4, hold) keeps it itself
+    stateful = ctrl is not None and hasattr(ctrl, "law") and (integrator == "solve_ivp" or not hold)
+    nz = ctrl.state_size if stateful else 0
 
-    def command(t, i, q, qd):
+    def command_at(t, q, qd, z):
+        return command(t, None, q, qd, z)
+
+    def command(t, i, q, qd, z):
+        """(torque command (B, n) [N m], rate of the controller's state (B, nz))."""
         if ctrl is None:
-            return np.zeros((B, n))
+            return np.zeros((B, n)), np.zeros((B, 0))
         qm, qdm = q, qd
         if noise > 0:
             qm = q + rng.normal(scale=noise, size=q.shape)
             qdm = qd + rng.normal(scale=noise, size=qd.shape)
         r = ref_at(i) if i is not None else ref_interp(t)
-        return np.asarray(ctrl(t, qm, qdm, r), dtype=float)
+        if stateful:
+            return np.asarray(ctrl.law(t, qm, qdm, r, z), dtype=float), ctrl.error(qm, r)
+        return np.asarray(ctrl(t, qm, qdm, r), dtype=float), np.zeros((B, 0))
 
     N = t_grid.size
     out = {k: np.zeros((N, B, n)) for k in ("q", "qd", "qdd", "tau", "cmd")}
@@ -440,7 +470,8 @@ def simulate(
         for j in range(B):  # the kernel runs one rollout at a time
             ran, Qf, QDf, QDDf, TAUf, CMDf, Ff = _fast.run_fast(
                 machine, model if model is not None else machine, ref, q[j], qd[j], controller,
-                ctrl.kp, ctrl.kd, force_limits, end_stops, plant.stop_k, plant.stop_c, plant.lo,
+                ctrl.kp[j] if ctrl.kp.ndim == 2 else ctrl.kp,
+                ctrl.kd[j] if ctrl.kd.ndim == 2 else ctrl.kd, force_limits, end_stops, plant.stop_k, plant.stop_c, plant.lo,
                 plant.hi,
             )  # fmt: skip
             out["q"][:, j], out["qd"][:, j], out["qdd"][:, j] = Qf, QDf, QDDf
@@ -451,13 +482,14 @@ def simulate(
             success, message = False, f"the state became non-finite at t = {t_grid[shortest]:.4f} s"
             N = shortest
     elif integrator == "rk4":
+        z = np.zeros((B, nz))
         for i in range(N):
             t = t_grid[i]
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
                 success, message = False, f"the state became non-finite at t = {t:.4f} s"
                 N = i
                 break
-            cmd = command(t, i, q, qd)
+            cmd, zrate = command(t, i, q, qd, z)
             tau, f = plant.actuator(q, cmd)
             qdd, F, rate = plant.accel(q, qd, tau, payload, load_at(t))
             record(i, q, qd, qdd, tau, cmd, F, payload, f)
@@ -465,39 +497,38 @@ def simulate(
                 break
             h = t_grid[i + 1] - t
 
-            def deriv(qq, vv, pp, tt, cmd=cmd):
+            def deriv(qq, vv, pp, zz, tt, cmd=cmd):
+                zr = np.zeros((B, nz))
                 if not hold and ctrl is not None:
-                    cmd = command_at(tt, qq, vv)
+                    cmd, zr = command_at(tt, qq, vv, zz)
                 tq, _ = plant.actuator(qq, cmd)
                 a, _, r = plant.accel(qq, vv, tq, pp, load_at(tt))
-                return vv, a, r
+                return vv, a, r, zr
 
-            k1 = (qd, qdd, rate)
-            k2 = deriv(
-                q + 0.5 * h * k1[0], qd + 0.5 * h * k1[1], payload + 0.5 * h * k1[2], t + 0.5 * h
+            x0 = (q, qd, payload, z)
+            k1 = (qd, qdd, rate, zrate)
+            k2 = deriv(*(x + 0.5 * h * d for x, d in zip(x0, k1, strict=True)), t + 0.5 * h)
+            k3 = deriv(*(x + 0.5 * h * d for x, d in zip(x0, k2, strict=True)), t + 0.5 * h)
+            k4 = deriv(*(x + h * d for x, d in zip(x0, k3, strict=True)), t + h)
+            q, qd, payload, z = (
+                x + h / 6 * (d1 + 2 * d2 + 2 * d3 + d4)
+                for x, d1, d2, d3, d4 in zip(x0, k1, k2, k3, k4, strict=True)
             )
-            k3 = deriv(
-                q + 0.5 * h * k2[0], qd + 0.5 * h * k2[1], payload + 0.5 * h * k2[2], t + 0.5 * h
-            )
-            k4 = deriv(q + h * k3[0], qd + h * k3[1], payload + h * k3[2], t + h)
-            q = q + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-            qd = qd + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-            payload = payload + h / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
             if soil_obj is not None:
                 payload = np.minimum(payload, machine.bucket.heaped_capacity)
     else:
         from scipy.integrate import solve_ivp
 
         def unpack(y):
-            Y = y.reshape(B, 2 * n + 1)
-            return Y[:, :n], Y[:, n : 2 * n], Y[:, 2 * n]
+            Y = y.reshape(B, 2 * n + 1 + nz)
+            return Y[:, :n], Y[:, n : 2 * n], Y[:, 2 * n], Y[:, 2 * n + 1 :]
 
         def rhs(t, y):
-            qq, vv, pp = unpack(y)
-            cmd = command_at(t, qq, vv) if ctrl is not None else np.zeros((B, n))
+            qq, vv, pp, zz = unpack(y)
+            cmd, zr = command_at(t, qq, vv, zz)
             tq, _ = plant.actuator(qq, cmd)
             a, _, r = plant.accel(qq, vv, tq, pp, load_at(t))
-            return np.concatenate([vv, a, r[:, None]], axis=1).ravel()
+            return np.concatenate([vv, a, r[:, None], zr], axis=1).ravel()
 
         ev = []
         if machine.hydraulics is not None and B == 1:
@@ -513,7 +544,7 @@ def simulate(
                     e.terminal = False
                     e.name = (cyl.name, end)
                     ev.append(e)
-        y0 = np.concatenate([q, qd, payload[:, None]], axis=1).ravel()
+        y0 = np.concatenate([q, qd, payload[:, None], np.zeros((B, nz))], axis=1).ravel()
         sol = solve_ivp(
             rhs,
             (t_grid[0], t_grid[-1]),
@@ -531,8 +562,8 @@ def simulate(
             events.sort()
         M = sol.y.shape[1]
         for i in range(M):
-            qq, vv, pp = unpack(sol.y[:, i])
-            cmd = command(t_grid[i], i, qq, vv) if ctrl is not None else np.zeros((B, n))
+            qq, vv, pp, zz = unpack(sol.y[:, i])
+            cmd, _ = command(t_grid[i], i, qq, vv, zz)
             tq, f = plant.actuator(qq, cmd)
             a, F, _ = plant.accel(qq, vv, tq, pp, load_at(t_grid[i]))
             record(i, qq, vv, a, tq, cmd, F, pp, f)

@@ -1,6 +1,7 @@
 """Soil-tool force models (McKyes/Reece FEE, Balovnev, Zelenin, constant) and soil presets.
 
-See docs/soil.md for the formulas, their sources and the sign conventions.
+See docs/soil.md for the formulas, their sources and the sign conventions. ``stack_soils``
+batches several soils into one Soil of arrays, evaluated by one ``soil_force`` call.
 """
 
 from .models import (
@@ -12,6 +13,7 @@ from .models import (
     balovnev_A,
     fee_factors,
     soil_force,
+    stack_soils,
 )
 from .presets import load_soil, soil_from_dict, soil_names
 
@@ -24,6 +26,7 @@ __all__ = [
     "balovnev_A",
     "fee_factors",
     "soil_force",
+    "stack_soils",
     "load_soil",
     "soil_from_dict",
     "soil_names",

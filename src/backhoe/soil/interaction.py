@@ -154,12 +154,14 @@ def _contact_geometry(machine, q, qd, terrain):
 def soil_state(machine, q, qd, soil, model: str, terrain, payload_volume):
     """The soil force on the tip (base frame, (N, 3) [N]) and the rate at which the bucket sweeps
     soil ((N,) [m^3/s]) at poses q, qd (N, n) carrying `payload_volume` (N,) [m^3]: the
-    sample-by-sample form of :func:`soil_along_path`, for simulation."""
+    sample-by-sample form of :func:`soil_along_path`, for simulation. `soil` may be a batch of
+    N soils (:func:`backhoe.soil.stack_soils`, batch shape (N,)), one per row of q."""
     bucket = machine.require_bucket()
     g = _contact_geometry(machine, q, qd, terrain)
-    gamma = getattr(soil, "gamma", None)
+    gamma = getattr(soil, "gamma", None)  # an array (N,) for a batch of soils
     r_lip = machine.a[-1] - (machine.hydraulics.tooth_length if machine.hydraulics else 0.0)
-    surcharge = (gamma or 0.0) * np.asarray(payload_volume, dtype=float) / (bucket.width * r_lip)
+    weight = 0.0 if gamma is None else gamma  # the constant model: no soil weight, no surcharge
+    surcharge = weight * np.asarray(payload_volume, dtype=float) / (bucket.width * r_lip)
     res = soil_force(
         model, soil, np.where(g["cutting"], g["depth"], 0.0), bucket.width, g["rake_ok"],
         surcharge=surcharge, bucket=bucket.geometry if model in ("balovnev", "zelenin") else None,
@@ -189,6 +191,11 @@ def soil_along_path(
     dump_segments : iterable of int
         Indices of the segments over which the payload is emptied.
     """
+    if getattr(soil, "batch_shape", ()) != ():
+        raise InputError(
+            "`soil` must be a single soil for soil_along_path (one trajectory); got a batch of "
+            f"shape {soil.batch_shape} (soil_state takes one soil per row)"
+        )
     bucket = machine.require_bucket()
     g = _contact_geometry(machine, traj.q, traj.qd, terrain)
     T, k, depth, rake, up = g["T"], g["k"], g["depth"], g["rake"], g["up"]

@@ -17,6 +17,11 @@ All inputs are SI (N, m, Pa, rad). Every model gives zero force at zero or negat
 ``depth`` and ``rake_angle`` may be arrays; they broadcast against each other and every
 result array has the broadcast shape.
 
+A :class:`Soil` (or :class:`ConstantResistance`) may hold arrays instead of floats: a batch of
+soils, e.g. one per Monte Carlo rollout, built by :func:`stack_soils`. Its parameter arrays
+broadcast with ``depth``, ``rake_angle`` and ``surcharge`` like one more argument, so one call
+evaluates every soil at once (docs/soil.md, "Batched soils").
+
 Models (``MODELS``): ``"mckyes"`` (Fundamental Earthmoving Equation), ``"balovnev"``
 (cutting edge + blunt edge + side plates), ``"zelenin"`` (empirical, DorNII blow count) and
 ``"constant"`` (the seed paper's constant resistive force). Formulas and sources: docs/soil.md.
@@ -25,7 +30,8 @@ Models (``MODELS``): ``"mckyes"`` (Fundamental Earthmoving Equation), ``"balovne
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from typing import NamedTuple
 
 import numpy as np
 
@@ -39,6 +45,7 @@ __all__ = [
     "ConstantResistance",
     "SoilForceResult",
     "soil_force",
+    "stack_soils",
     "fee_factors",
     "balovnev_A",
 ]
@@ -47,8 +54,7 @@ MODELS = ("mckyes", "balovnev", "zelenin", "constant")
 
 KGF = 9.80665  # N per kilogram-force (standard gravity), for Zelenin's kgf formula
 
-_BETA_GRID = 721  # grid points over (0, pi/2) for the FEE failure angle, then golden refinement
-_GOLDEN_ITERS = 60
+_BETA_GRID = 721  # grid points over (0, pi/2) for the FEE failure angle, then parabolic refinement
 
 
 def _finite(owner: str, name: str, value) -> float:
@@ -59,6 +65,123 @@ def _finite(owner: str, name: str, value) -> float:
     if not math.isfinite(v):
         raise InputError(f"{owner} `{name}` must be finite; got {v}")
     return v
+
+
+def _is_batched(value) -> bool:
+    """True for an array-like with at least one axis (list, tuple, ndarray); False for a scalar
+    (a number, a numpy scalar, a 0-d array, a string, None)."""
+    if value is None or isinstance(value, (str, bytes)):
+        return False
+    try:
+        return np.ndim(value) > 0
+    except ValueError:  # a ragged nested sequence: _finite_array reports it
+        return True
+
+
+def _at(idx: tuple) -> str:
+    """ " at index i" (1-D) or " at index (i, j)" naming an element of an array."""
+    idx = tuple(int(i) for i in idx)
+    return f" at index {idx[0] if len(idx) == 1 else idx}"
+
+
+def _first(mask, *values):
+    """The values at the first element where `mask` holds, and " at index i" naming it; for a
+    0-d mask the values as given and ""."""
+    mask = np.asarray(mask)
+    if mask.ndim == 0:
+        return values, ""
+    idx = tuple(np.argwhere(mask)[0])
+    return tuple(float(np.broadcast_to(v, mask.shape)[idx]) for v in values), _at(idx)
+
+
+def _finite_array(owner: str, name: str, value) -> np.ndarray:
+    """`value` as a float array, every element finite (the array form of _finite)."""
+    try:
+        raw = np.asarray(value)
+    except ValueError:
+        raise InputError(
+            f"{owner} `{name}` must be a real number or a rectangular array of them; got {value!r}"
+        ) from None
+    if raw.dtype.kind in "biuf":
+        arr = raw.astype(float)
+    else:  # strings, objects: element by element, naming the first that is not a number
+        items = raw.ravel().tolist()
+        arr = np.empty(len(items))
+        for i, x in enumerate(items):
+            try:
+                arr[i] = float(x)
+            except (TypeError, ValueError):
+                at = _at(np.unravel_index(i, raw.shape))
+                raise InputError(f"{owner} `{name}` must be a real number; got {x!r}{at}") from None
+        arr = arr.reshape(raw.shape)
+    if arr.size == 0:
+        raise InputError(f"{owner} `{name}` must not be an empty array; got shape {arr.shape}")
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        (v,), at = _first(bad, arr)
+        raise InputError(f"{owner} `{name}` must be finite; got {v}{at}")
+    return arr
+
+
+def _require(owner: str, name: str, value, ok, expected: str) -> None:
+    """Raise InputError naming the first element of `value` where `ok` is False."""
+    ok = np.asarray(ok)
+    if not ok.all():
+        (v,), at = _first(~ok, value)
+        raise InputError(f"{owner} `{name}` must be {expected}; got {v}{at}")
+
+
+def _set_arrays(obj, names) -> None:
+    """Replace obj's fields `names` by read-only float arrays of their common broadcast shape
+    (each already checked by _finite_array)."""
+    arrays = {n: getattr(obj, n) for n in names}
+    try:
+        shape = np.broadcast_shapes(*(a.shape for a in arrays.values()))
+    except ValueError:
+        shapes = ", ".join(f"`{n}` {a.shape}" for n, a in arrays.items())
+        raise InputError(
+            f"{type(obj).__name__} array fields must broadcast to one shape; got {shapes}"
+        ) from None
+    for n, a in arrays.items():
+        a = np.array(np.broadcast_to(a, shape), dtype=float)  # an own copy
+        a.flags.writeable = False
+        object.__setattr__(obj, n, a)
+
+
+def _fields_equal(a, b) -> bool:
+    """Dataclass equality that also compares array fields (shape and values)."""
+    if b.__class__ is not a.__class__:
+        return NotImplemented
+    for f in fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+            if not (isinstance(x, np.ndarray) and isinstance(y, np.ndarray)):
+                return False
+            if not np.array_equal(x, y):
+                return False
+        elif x != y:
+            return False
+    return True
+
+
+def _sin(x):
+    return math.sin(x) if np.ndim(x) == 0 else np.sin(x)
+
+
+def _cos(x):
+    return math.cos(x) if np.ndim(x) == 0 else np.cos(x)
+
+
+def _tan(x):
+    return math.tan(x) if np.ndim(x) == 0 else np.tan(x)
+
+
+def _asin(x):
+    return math.asin(x) if np.ndim(x) == 0 else np.arcsin(x)
+
+
+def _sqrt(x):
+    return math.sqrt(x) if np.ndim(x) == 0 else np.sqrt(x)
 
 
 @dataclass(frozen=True)
@@ -83,6 +206,17 @@ class Soil:
         when it is None.
     name : str
         Label, for tables and messages.
+
+    Notes
+    -----
+    Batched soils: if any of gamma, c, c_a, phi, delta, blow_count is an array (a list, tuple or ndarray with
+    at least one axis), the Soil is a batch of soils: every numeric field becomes a read-only
+    float array of their common broadcast shape (``batch_shape``, e.g. (B,)), validated
+    elementwise (errors name the field, the first offending value and its index), and
+    :func:`soil_force` broadcasts it with its other arguments. :func:`stack_soils` builds one
+    from single soils. A single soil keeps Python floats. A batched Soil compares with ``==``
+    elementwise-exactly (same shape and values) but is not hashable (``hash`` raises
+    TypeError: its fields are arrays).
     """
 
     gamma: float
@@ -94,22 +228,88 @@ class Soil:
     name: str = ""
 
     def __post_init__(self):
-        for n in ("gamma", "c", "c_a", "phi", "delta"):
-            object.__setattr__(self, n, _finite("Soil", n, getattr(self, n)))
-        if self.gamma <= 0:
-            raise InputError(f"Soil `gamma` must be > 0 N/m^3 (unit weight); got {self.gamma}")
+        numeric = ("gamma", "c", "c_a", "phi", "delta")
+        optional = ("blow_count",) if self.blow_count is not None else ()
+        batched = any(_is_batched(getattr(self, n)) for n in numeric + optional)
+        finite = _finite_array if batched else _finite
+        for n in numeric:
+            object.__setattr__(self, n, finite("Soil", n, getattr(self, n)))
+        if batched and optional:
+            object.__setattr__(self, "blow_count", finite("Soil", "blow_count", self.blow_count))
+        _require("Soil", "gamma", self.gamma, self.gamma > 0, "> 0 N/m^3 (unit weight)")
         for n in ("c", "c_a"):
-            if getattr(self, n) < 0:
-                raise InputError(f"Soil `{n}` must be >= 0 Pa; got {getattr(self, n)}")
+            v = getattr(self, n)
+            _require("Soil", n, v, v >= 0, ">= 0 Pa")
         for n in ("phi", "delta"):
             v = getattr(self, n)
-            if not 0 <= v < math.pi / 2:
-                raise InputError(f"Soil `{n}` must be in [0, pi/2) rad; got {v}")
-        if self.blow_count is not None:
-            bc = _finite("Soil", "blow_count", self.blow_count)
-            if bc <= 0:
-                raise InputError(f"Soil `blow_count` must be > 0 or None; got {bc}")
+            _require("Soil", n, v, (0 <= v) & (v < math.pi / 2), "in [0, pi/2) rad")
+        if optional:
+            bc = self.blow_count if batched else _finite("Soil", "blow_count", self.blow_count)
+            _require("Soil", "blow_count", bc, bc > 0, "> 0 or None")
             object.__setattr__(self, "blow_count", bc)
+        if batched:
+            _set_arrays(self, numeric + optional)
+
+    __eq__ = _fields_equal  # as the dataclass's, and array fields compare by value
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """() for a single soil; the shape of the parameter arrays, e.g. (B,), for a batch."""
+        return np.shape(self.gamma)
+
+
+def stack_soils(soils) -> Soil:
+    """One batched :class:`Soil` of B soils, for evaluating them all in one soil_force call.
+
+    Parameters
+    ----------
+    soils : sequence of Soil
+        Non-empty; single soils, or 1-D batches (which are concatenated).
+
+    Returns
+    -------
+    Soil
+        gamma, c, c_a, phi, delta: read-only float arrays of shape (B,), element i from
+        ``soils[i]``; blow_count: an array (B,) if every soil has one, else None (then the
+        Zelenin model rejects the batch); name: the soils' names joined with ",". Not hashable.
+
+    Examples
+    --------
+    >>> loam = Soil(15e3, 20e3, 0.0, 0.35, 0.17, name="loam")
+    >>> sand = Soil(16e3, 0.0, 0.0, 0.59, 0.35, name="sand")
+    >>> both = stack_soils([loam, sand])
+    >>> both.batch_shape, both.gamma.tolist(), both.name
+    ((2,), [15000.0, 16000.0], 'loam,sand')
+    """
+    soils = list(soils)
+    if not soils:
+        raise InputError("`soils` must be a non-empty sequence of Soil; got an empty one")
+    for i, s in enumerate(soils):
+        if not isinstance(s, Soil):
+            raise InputError(f"`soils[{i}]` must be a Soil; got {type(s).__name__}")
+        if len(s.batch_shape) > 1:
+            raise InputError(
+                f"`soils[{i}]` must be a single soil or a 1-D batch; got batch shape "
+                f"{s.batch_shape}"
+            )
+
+    single = all(s.batch_shape == () for s in soils)
+
+    def cat(n):
+        if single:
+            return np.array([getattr(s, n) for s in soils], dtype=float)
+        return np.concatenate([np.atleast_1d(getattr(s, n)) for s in soils])
+
+    has_bc = all(s.blow_count is not None for s in soils)
+    return Soil(
+        gamma=cat("gamma"),
+        c=cat("c"),
+        c_a=cat("c_a"),
+        phi=cat("phi"),
+        delta=cat("delta"),
+        blow_count=cat("blow_count") if has_bc else None,
+        name=",".join(s.name for s in soils),
+    )
 
 
 @dataclass(frozen=True)
@@ -168,19 +368,33 @@ class ConstantResistance:
         F_r [N], >= 0.
     split_angle : float
         eta [rad]: F_t = F_r cos(eta) along the cut, F_n = F_r sin(eta) normal to it.
+
+    Either may be an array (a batch, as for :class:`Soil`): both then become read-only float
+    arrays of their broadcast shape (``batch_shape``), which broadcasts in soil_force.
     """
 
     force: float
     split_angle: float
 
     def __post_init__(self):
-        f = _finite("ConstantResistance", "force", self.force)
-        if f < 0:
-            raise InputError(f"ConstantResistance `force` must be >= 0 N; got {f}")
+        names = ("force", "split_angle")
+        batched = any(_is_batched(getattr(self, n)) for n in names)
+        finite = _finite_array if batched else _finite
+        f = finite("ConstantResistance", "force", self.force)
+        _require("ConstantResistance", "force", f, f >= 0, ">= 0 N")
         object.__setattr__(self, "force", f)
         object.__setattr__(
-            self, "split_angle", _finite("ConstantResistance", "split_angle", self.split_angle)
+            self, "split_angle", finite("ConstantResistance", "split_angle", self.split_angle)
         )
+        if batched:
+            _set_arrays(self, names)
+
+    __eq__ = _fields_equal
+
+    @property
+    def batch_shape(self) -> tuple[int, ...]:
+        """() for a single force; the shape of the arrays for a batch."""
+        return np.shape(self.force)
 
 
 @dataclass(frozen=True, eq=False)
@@ -216,10 +430,10 @@ def _cot(x):
     return np.cos(x) / np.sin(x)
 
 
-def fee_factors(alpha, beta, phi: float, delta: float) -> dict[str, np.ndarray]:
+def fee_factors(alpha, beta, phi, delta) -> dict[str, np.ndarray]:
     """McKyes' dimensionless factors N_gamma, N_c, N_a, N_q and the denominator D.
 
-    All angles [rad], arrays broadcast. See docs/soil.md for the formulas.
+    All angles [rad], arrays broadcast (phi and delta too). See docs/soil.md for the formulas.
     """
     alpha = np.asarray(alpha, dtype=float)
     beta = np.asarray(beta, dtype=float)
@@ -235,7 +449,23 @@ def fee_factors(alpha, beta, phi: float, delta: float) -> dict[str, np.ndarray]:
         }
 
 
-def _fee_objective(alpha, beta, soil: Soil, depth, surcharge):
+class _Params(NamedTuple):
+    """A Soil's numbers as soil_force uses them: floats for a single soil, arrays of the
+    broadcast (depth, rake, surcharge, soil) shape for a batch."""
+
+    gamma: object
+    c: object
+    c_a: object
+    phi: object
+    delta: object
+    blow_count: object
+
+    def expand(self) -> _Params:
+        """Arrays get a trailing axis (to meet the failure-angle grid); floats stay."""
+        return _Params(*(x[..., None] if isinstance(x, np.ndarray) else x for x in self))
+
+
+def _fee_objective(alpha, beta, soil: _Params, depth, surcharge):
     """F / (w d) = gamma d N_gamma + c N_c + c_a N_a + q N_q [Pa]; +inf where D <= 0."""
     n = fee_factors(alpha, beta, soil.phi, soil.delta)
     f = soil.gamma * depth * n["N_gamma"] + soil.c * n["N_c"] + soil.c_a * n["N_a"]
@@ -244,47 +474,70 @@ def _fee_objective(alpha, beta, soil: Soil, depth, surcharge):
     return np.where(bad, np.inf, f)
 
 
-def _fee_beta(alpha, soil: Soil, depth, surcharge):
-    """The failure angle minimising the FEE force: grid over (0, pi/2), then golden section."""
+def _fee_beta(alpha, soil: _Params, depth, surcharge):
+    """The failure angle minimising the FEE force: grid over (0, pi/2), then parabolas."""
     grid = np.linspace(0.0, np.pi / 2, _BETA_GRID + 2)[1:-1]
     h = grid[1] - grid[0]
-    fa = _fee_objective(alpha[..., None], grid, soil, depth[..., None], surcharge[..., None])
+    fa = _fee_objective(
+        alpha[..., None], grid, soil.expand(), depth[..., None], surcharge[..., None]
+    )
     k = np.argmin(fa, axis=-1)
-    if not np.all(np.isfinite(np.take_along_axis(fa, k[..., None], -1))):
+    found = np.isfinite(np.take_along_axis(fa, k[..., None], -1))[..., 0]
+    if not np.all(found):
+        if isinstance(soil.phi, np.ndarray):  # a batch: name the first element without one
+            (ph, de, al), at = _first(~found, soil.phi, soil.delta, alpha)
+            raise InputError(
+                "soil_force: no failure angle beta in (0, pi/2) gives D > 0 for "
+                f"phi={ph}, delta={de} and rake angle {al}{at}"
+            )
         raise InputError(
             "soil_force: no failure angle beta in (0, pi/2) gives D > 0 for "
             f"phi={soil.phi}, delta={soil.delta} and the given rake angles"
         )
-    lo = np.clip(grid[k] - h, grid[0] * 0.5, None)
-    hi = np.clip(grid[k] + h, None, np.pi / 2 - grid[0] * 0.5)
-    r = (math.sqrt(5) - 1) / 2
-    for _ in range(_GOLDEN_ITERS):
-        x1, x2 = hi - r * (hi - lo), lo + r * (hi - lo)
-        left = _fee_objective(alpha, x1, soil, depth, surcharge) < _fee_objective(
-            alpha, x2, soil, depth, surcharge
-        )
-        hi = np.where(left, x2, hi)
-        lo = np.where(left, lo, x1)
-    return 0.5 * (lo + hi)
+    # refine by the vertices of parabolas through three points, at the grid's spacing and then
+    # at spacings a hundred and ten thousand times finer: the objective is smooth, and three
+    # parabolas (6 evaluations) place the minimum as well as 60 golden sections did (120)
+    pick = np.take_along_axis
+    f_lo = pick(fa, np.clip(k - 1, 0, grid.size - 1)[..., None], -1)[..., 0]
+    f_hi = pick(fa, np.clip(k + 1, 0, grid.size - 1)[..., None], -1)[..., 0]
+    f_lo = np.where(k > 0, f_lo, np.inf)
+    f_hi = np.where(k < grid.size - 1, f_hi, np.inf)
+    beta = _parabola_vertex(grid[k], h, f_lo, pick(fa, k[..., None], -1)[..., 0], f_hi)
+    for step in (h * 1e-2, h * 1e-4):
+        f = [_fee_objective(alpha, beta + x, soil, depth, surcharge) for x in (-step, 0.0, step)]
+        beta = _parabola_vertex(beta, step, *f)
+    return beta
 
 
-def balovnev_A(x, phi: float, delta: float):
+def _parabola_vertex(x, h, f_lo, f_mid, f_hi):
+    """The vertex of the parabola through (x - h, f_lo), (x, f_mid), (x + h, f_hi), moved at
+    most h; x itself where the three points do not bound a minimum (an infinite or concave
+    neighbour, e.g. at the edge of the admissible wedges)."""
+    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+        curv = f_lo - 2.0 * f_mid + f_hi
+        ok = np.isfinite(curv) & (curv > 0)
+        shift = 0.5 * h * (f_lo - f_hi) / np.where(ok, curv, 1.0)
+    return x + np.where(ok, np.clip(shift, -h, h), 0.0)
+
+
+def balovnev_A(x, phi, delta):
     """Balovnev's passive-pressure coefficient A(x) for a face at angle x [rad] to the horizontal.
 
     Rankine branch for x <= x* = (asin(sin delta / sin phi) - delta) / 2, the angle at which the
     Rankine passive state's obliquity on the face equals delta; Prandtl-fan branch above it
-    (docs/soil.md explains how the threshold was settled).
+    (docs/soil.md explains how the threshold was settled). x, phi and delta broadcast (scalar
+    phi and delta are evaluated with `math`, arrays with numpy).
     """
     x = np.asarray(x, dtype=float)
-    sp = math.sin(phi)
-    big_delta = math.asin(math.sin(delta) / sp)
+    sp = _sin(phi)
+    big_delta = _asin(_sin(delta) / sp)
     x_star = 0.5 * (big_delta - delta)
     rankine = (1.0 - sp * np.cos(2.0 * x)) / (1.0 - sp)
     fan = (
-        math.cos(delta)
-        * (math.cos(delta) + math.sqrt(sp**2 - math.sin(delta) ** 2))
+        _cos(delta)
+        * (_cos(delta) + _sqrt(sp**2 - _sin(delta) ** 2))
         / (1.0 - sp)
-        * np.exp((2.0 * x - math.pi + delta + big_delta) * math.tan(phi))
+        * np.exp((2.0 * x - math.pi + delta + big_delta) * _tan(phi))
     )
     return np.where(x <= x_star, rankine, fan)
 
@@ -317,6 +570,17 @@ def _result(model, horizontal, vertical, beta, terms, force=None, shape=()):
     )
 
 
+def _broadcast_batch(soil, d, a, q, *params):
+    """depth, rake, surcharge and a batched soil's parameter arrays, broadcast together."""
+    try:
+        return np.broadcast_arrays(d, a, q, *params)
+    except ValueError:
+        raise InputError(
+            f"`depth`, `rake_angle` and `surcharge` (broadcast shape {d.shape}) do not broadcast "
+            f"with the batched `soil` (batch shape {soil.batch_shape})"
+        ) from None
+
+
 def soil_force(
     model: str,
     soil,
@@ -334,6 +598,8 @@ def soil_force(
     ----------
     model : {"mckyes", "balovnev", "zelenin", "constant"}
     soil : Soil, or ConstantResistance / backhoe.ResistiveForce for "constant"
+        May be a batch (:func:`stack_soils`, or array fields): its parameter arrays broadcast
+        with `depth`, `rake_angle` and `surcharge`, e.g. all of shape (B,) for B rollouts.
     depth : float or array_like
         Cutting depth d of the tip below the flat surface [m]; <= 0 gives zero force.
     width : float
@@ -352,6 +618,8 @@ def soil_force(
     Returns
     -------
     SoilForceResult
+        Arrays of the broadcast shape of depth, rake_angle, surcharge (and a batched soil's
+        ``batch_shape``).
 
     Examples
     --------
@@ -385,9 +653,6 @@ def soil_force(
             f"`depth` shape {d.shape}, `rake_angle` shape {a.shape} and `surcharge` shape "
             f"{q.shape} do not broadcast"
         ) from None
-    shape = d.shape
-    cutting = d > 0
-    d_eff = np.where(cutting, d, 1.0)  # evaluate where harmless, zero out below
 
     if model == "constant":
         if isinstance(soil, ResistiveForce):
@@ -397,24 +662,36 @@ def soil_force(
                 "model 'constant' needs `soil` to be a ConstantResistance or ResistiveForce; "
                 f"got {type(soil).__name__}"
             )
-        fr = np.where(cutting, soil.force, 0.0)
-        h = fr * math.cos(soil.split_angle)
-        v = fr * math.sin(soil.split_angle)
-        nan = np.full(shape, np.nan)
-        return _result(model, h, v, nan, {"constant": fr}, force=fr, shape=shape)
+        force, split = soil.force, soil.split_angle
+        if soil.batch_shape != ():
+            d, a, q, force, split = _broadcast_batch(soil, d, a, q, force, split)
+        cutting = d > 0
+        fr = np.where(cutting, force, 0.0)
+        h = fr * _cos(split)
+        v = fr * _sin(split)
+        nan = np.full(d.shape, np.nan)
+        return _result(model, h, v, nan, {"constant": fr}, force=fr, shape=d.shape)
 
     if not isinstance(soil, Soil):
         raise InputError(f"model '{model}' needs `soil` to be a Soil; got {type(soil).__name__}")
-    ad = a + soil.delta
+    p = _Params(soil.gamma, soil.c, soil.c_a, soil.phi, soil.delta, soil.blow_count)
+    if soil.batch_shape != ():  # every array (and the blow count if any) to one shape
+        given = [x for x in p if x is not None]
+        d, a, q, *arrays = _broadcast_batch(soil, d, a, q, *given)
+        p = _Params(*arrays, *([None] * (len(p) - len(arrays))))
+    shape = d.shape
+    cutting = d > 0
+    d_eff = np.where(cutting, d, 1.0)  # evaluate where harmless, zero out below
+    ad = a + p.delta
 
     if model == "mckyes":
-        beta = _fee_beta(a, soil, d_eff, q)
-        n = fee_factors(a, beta, soil.phi, soil.delta)
+        beta = _fee_beta(a, p, d_eff, q)
+        n = fee_factors(a, beta, p.phi, p.delta)
         z = np.where(cutting, 1.0, 0.0)
         terms = {
-            "gamma": z * w * soil.gamma * d_eff**2 * n["N_gamma"],
-            "cohesion": z * w * soil.c * d_eff * n["N_c"],
-            "adhesion": z * w * soil.c_a * d_eff * n["N_a"],
+            "gamma": z * w * p.gamma * d_eff**2 * n["N_gamma"],
+            "cohesion": z * w * p.c * d_eff * n["N_c"],
+            "adhesion": z * w * p.c_a * d_eff * n["N_a"],
             "surcharge": z * w * q * d_eff * n["N_q"],
         }
         F = sum(terms.values())
@@ -428,34 +705,36 @@ def soil_force(
             raise InputError(
                 f"`width` ({w} m) must equal `bucket.width` ({bucket.width} m) for 'balovnev'"
             )
-        if soil.phi <= 0:
-            raise InputError(f"model 'balovnev' needs Soil `phi` > 0 rad; got {soil.phi}")
-        if soil.delta > soil.phi:
+        # checked on the soil's own arrays, so that the index is the soil's in the batch
+        bad = np.asarray(soil.phi <= 0)
+        if bad.any():
+            (ph,), at = _first(bad, soil.phi)
+            raise InputError(f"model 'balovnev' needs Soil `phi` > 0 rad; got {ph}{at}")
+        bad = np.asarray(soil.delta > soil.phi)
+        if bad.any():
+            (de, ph), at = _first(bad, soil.delta, soil.phi)
             raise InputError(
-                f"model 'balovnev' needs Soil `delta` <= `phi`; got delta={soil.delta}, "
-                f"phi={soil.phi} rad"
+                f"model 'balovnev' needs Soil `delta` <= `phi`; got delta={de}, phi={ph} rad{at}"
             )
-        g, c, ph, de = soil.gamma, soil.c, soil.phi, soil.delta
-        ka = (1 - math.sin(ph)) / (1 + math.sin(ph))
-        ccot = c / math.tan(ph)
+        g, c, ph, de = p.gamma, p.c, p.phi, p.delta
+        ka = (1 - _sin(ph)) / (1 + _sin(ph))
+        ccot = c / _tan(ph)
         e, ea = bucket.edge_thickness, bucket.edge_angle
         s, ls = bucket.side_plate_thickness, bucket.side_plate_length
         z = np.where(cutting, 1.0, 0.0)
         a1 = balovnev_A(a, ph, de)
         a2 = balovnev_A(ea, ph, de)
         a3 = balovnev_A(math.pi / 2, ph, de)
-        t1 = w * d_eff * a1 * (1 + _cot(a) * math.tan(de)) * (g * d_eff / 2 + ccot + q)
-        t2 = (
-            w * e * a2 * (1 + math.tan(de) / math.tan(ea)) * (g * e / 2 + ccot + q + g * d_eff * ka)
-        )
-        t3 = d_eff * a3 * (2 * s + 4 * ls * math.tan(de)) * (g * d_eff / 2 + ccot + q)
+        t1 = w * d_eff * a1 * (1 + _cot(a) * _tan(de)) * (g * d_eff / 2 + ccot + q)
+        t2 = w * e * a2 * (1 + _tan(de) / math.tan(ea)) * (g * e / 2 + ccot + q + g * d_eff * ka)
+        t3 = d_eff * a3 * (2 * s + 4 * ls * _tan(de)) * (g * d_eff / 2 + ccot + q)
         terms = {"cutting_edge": z * t1, "blunt_edge": z * t2, "side_plates": z * t3}
         fh = terms["cutting_edge"] + terms["blunt_edge"] + terms["side_plates"]
         nan = np.full(shape, np.nan)
         return _result(model, fh, -fh * _cot(ad), nan, terms, shape=shape)
 
     # zelenin
-    if soil.blow_count is None:
+    if p.blow_count is None:
         raise InputError("model 'zelenin' needs Soil `blow_count` (DorNII C); got None")
     k = 1.0
     if bucket is not None:
@@ -465,7 +744,7 @@ def soil_force(
             )
         k = bucket.zelenin_coefficient
     h_cm = 100.0 * d_eff
-    p_kgf = soil.blow_count * h_cm**1.35 * (1 + 2.6 * w) * (1 + 0.0075 * np.degrees(a)) * k
+    p_kgf = p.blow_count * h_cm**1.35 * (1 + 2.6 * w) * (1 + 0.0075 * np.degrees(a)) * k
     fh = np.where(cutting, KGF * p_kgf, 0.0)
     nan = np.full(shape, np.nan)
     return _result(model, fh, -fh * _cot(ad), nan, {"zelenin": fh}, shape=shape)
