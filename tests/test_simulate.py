@@ -594,8 +594,10 @@ def test_compiled_kernel_equals_numpy_path(mini, controller):
 
 def test_compiled_kernel_refuses_what_it_cannot_do(mini):
     pytest.importorskip("numba")
-    with pytest.raises(backhoe.BackhoeError, match="`fast=True` needs"):
-        backhoe.simulate(mini, "paper-dig", dt=1e-2, fast=True)  # paper-dig carries a load
+    for kw in (dict(noise=1e-3), dict(controller="cylinder-pid"), dict(integrator="solve_ivp"),
+               dict(hold=False)):  # fmt: skip
+        with pytest.raises(backhoe.BackhoeError, match="`fast=True` needs"):
+            backhoe.simulate(mini, "paper-dig", dt=1e-2, fast=True, **kw)
 
 
 def test_compiled_kernel_batches(mini, rng):
@@ -686,3 +688,48 @@ def test_rollout_counts_must_agree(mini):
         backhoe.simulate(mini, "paper-dig", dt=1e-2, q0=q0, gains={"kp": np.full((3, 3), 100.0)})
     with pytest.raises(backhoe.BackhoeError, match=r"gain `kd` must be .*\(B, 3\)"):
         backhoe.simulate(mini, "paper-dig", dt=1e-2, gains={"kd": [1.0, 2.0]})
+
+
+# the compiled kernel with tip forces: the cycle's constant loads, and the soil with its payload
+
+
+@pytest.mark.parametrize("cycle", ["paper-dig", "work-cycle"])
+def test_compiled_kernel_equals_numpy_path_with_cycle_loads(mini, cycle):
+    pytest.importorskip("numba")
+    a = backhoe.simulate(mini, cycle, dt=1e-2, fast=False)
+    b = backhoe.simulate(mini, cycle, dt=1e-2, fast=True)
+    assert np.abs(a.soil_force).max() > 1e3  # the loads act
+    np.testing.assert_allclose(b.q, a.q, atol=1e-12)
+    np.testing.assert_allclose(b.soil_force, a.soil_force, atol=1e-9)
+    np.testing.assert_allclose(b.tau, a.tau, rtol=1e-10, atol=1e-7)
+
+
+@pytest.mark.parametrize("soil_model", ["mckyes", "balovnev", "constant"])
+def test_compiled_kernel_equals_numpy_path_with_soil(mini, soil_model):
+    """The same soil geometry and models on scalars; McKyes' failure angle is searched from the
+    previous one (it finds the same minimum: forces equal to ~1e-15 at one pose), so the runs
+    agree to the sensitivity of the cut's on/off switching, ~1e-9 rad measured."""
+    pytest.importorskip("numba")
+    soil = "loam" if soil_model != "constant" else backhoe.ResistiveForce(3000.0, 0.1, 0.2)
+    kw = dict(dt=1e-2, soil=soil, soil_model=soil_model, terrain="flat:-0.6")
+    a = backhoe.simulate(mini, "work-cycle", fast=False, **kw)
+    b = backhoe.simulate(mini, "work-cycle", fast=True, **kw)
+    assert a.success and b.success
+    assert a.payload_volume.max() > 0.01 and np.abs(a.soil_force).max() > 1e3  # it digs
+    np.testing.assert_allclose(b.q, a.q, atol=1e-7)
+    np.testing.assert_allclose(b.payload_volume, a.payload_volume, atol=1e-9)
+    np.testing.assert_allclose(b.soil_force, a.soil_force, atol=1e-6 * np.abs(a.soil_force).max())
+
+
+def test_compiled_kernel_soil_batch_equals_single_runs(mini):
+    """A list of soils runs one rollout per soil, each as it would alone."""
+    pytest.importorskip("numba")
+    names = ["loam", "dry-sand", "clay-loam"]
+    kw = dict(dt=1e-2, terrain="flat:-0.6")
+    batch = backhoe.simulate(mini, "work-cycle", soil=names, **kw)
+    for j, name in enumerate(names):
+        one = backhoe.simulate(mini, "work-cycle", soil=name, **kw)
+        np.testing.assert_allclose(batch.q[j], one.q, atol=1e-12)
+        np.testing.assert_allclose(batch.payload_volume[j], one.payload_volume, atol=1e-12)
+    peak = np.abs(batch.soil_force).max(axis=(1, 2))
+    assert np.ptp(peak) > 0.1 * peak.max()  # the soils differ

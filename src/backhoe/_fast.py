@@ -146,8 +146,9 @@ def _geometry(machine) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 
 
-def _kernel_source(n: int) -> str:
-    """The RK4 loop for n joints, the last three driven by cylinders (see run_fast)."""
+def _kernel_source(n: int, soil: bool) -> str:
+    """The RK4 loop for n joints, the last three driven by cylinders (see run_fast); with `soil`,
+    the soil force and the payload it leaves in the bucket, else the cycle's constant loads."""
     k = n - 3
     J, C3 = range(n), range(3)
     L: list[str] = []
@@ -177,13 +178,47 @@ def _kernel_source(n: int) -> str:
             if record:
                 emit(ind + 1, f"f{c} = w{c}")
 
-    def accel(ind, p, v, a):
-        """a{j} = qdd at the state (p{j}, v{j}) under the torques t{j}; o holds M, C qd + G."""
+    def accel(ind, p, v, a, s):
+        """a{j} = qdd at the state (p{j}, v{j}) under the torques t{j} in Runge-Kutta stage s
+        (1..4); o holds the plant's M, C qd + G there. With soil, also the stage's soil force
+        (sfx, sfy), sweep rate rt{s} for the payload pay{s}; else the cycle's load."""
+        angles = ", ".join(f"{p.format(j=k + c)} + off{k + c}" for c in C3)
+        rates = names(v, range(k, n))
+        if soil:
+            emit(
+                ind,
+                f"tg0, tg1, tg2, sfx, sfy, rt{s}, bt = soil_on_tip({angles}, {rates}, pay{s}, "
+                "la0, la1, la2, P, px, py, warm)",
+                "if isfinite(bt):",
+                "    warm = bt",
+                f"if pay{s} >= capacity:",
+                f"    rt{s} = 0.0",
+                f"mass = density * pay{s}",
+                "if mass > 0.0:  # the payload: a point mass, M and C qd + G per kilogram",
+                f"    ou = dyn_unit({names(p)}, {names(v)}, gx, gy, gz)",
+                *(f"    A{r}{c} = o[{r * n + c}] + mass * ou[{r * n + c}]" for r in J for c in J),
+                *(f"    b{j} = o[{n * n + j}] + mass * ou[{n * n + j}]" for j in J),
+                "else:",
+                *(f"    A{r}{c} = o[{r * n + c}]" for r in J for c in J),
+                *(f"    b{j} = o[{n * n + j}]" for j in J),
+            )
+        else:
+            row = "0" if s == 1 else ("1" if s < 4 else "2")
+            emit(
+                ind,
+                f"sfx, sfy = FL[i, {row}, 0], FL[i, {row}, 1]",
+                "if loads:",
+                f"    tg0, tg1, tg2 = tip_force_torques({angles}, la0, la1, la2, sfx, sfy)",
+                "else:",
+                "    tg0 = tg1 = tg2 = 0.0",
+                *(f"A{r}{c} = o[{r * n + c}]" for r in J for c in J),
+                *(f"b{j} = o[{n * n + j}]" for j in J),
+            )
         for j in J:
             pj, vj = p.format(j=j), v.format(j=j)
             emit(
                 ind,
-                f"e{j} = t{j} - visc{j} * {vj} - o[{n * n + j}]",
+                f"e{j} = t{j} - visc{j} * {vj}",
                 f"if coul{j} != 0.0:",
                 f"    e{j} -= coul{j} * tanh({vj} / eps)",
                 "if stops:",
@@ -192,8 +227,10 @@ def _kernel_source(n: int) -> str:
                 f"    elif {pj} < lo{j}:",
                 f"        e{j} += sk{j} * (lo{j} - {pj}) - sc{j} * {vj}",
             )
+            if j >= k:
+                emit(ind, f"e{j} += tg{j - k}")
+            emit(ind, f"e{j} -= b{j}")
         # Gaussian elimination on the symmetric positive definite M, no pivoting
-        emit(ind, *(f"A{r}{c} = o[{r * n + c}]" for r in J for c in J))
         for r in J:
             for j in range(r + 1, n):
                 emit(ind, f"fac = A{j}{r} / A{r}{r}")
@@ -206,19 +243,20 @@ def _kernel_source(n: int) -> str:
     emit(
         0,
         "def _kernel(same, q_0, qd_0, T, qref, qdref, qddref, kp, kd, law, off, g, geo, arm_min,"
-        " push, pull, limits, stops, lo, hi, sk, sc, visc, coul, eps, Q, QD, QDD, TAU, CMD, F):",
+        " push, pull, limits, stops, lo, hi, sk, sc, visc, coul, eps, la, loads, FL,"
+        " P, px, py, capacity, density, pay_0, Q, QD, QDD, TAU, CMD, F, FS, PV):",
     )
     emit(1, "N = qref.shape[0]", "gx, gy, gz = g[0], g[1], g[2]")
     for name, arr in (("kp", "kp"), ("kd", "kd"), ("off", "off"), ("lo", "lo"), ("hi", "hi"),
                       ("sk", "sk"), ("sc", "sc"), ("visc", "visc"), ("coul", "coul"),
                       ("q", "q_0"), ("v", "qd_0")):  # fmt: skip
         emit(1, f"{names(name + '{j}')} = {names(arr + '[{j}]')}")
-    for name, arr in (("pu", "push"), ("pl", "pull"), ("am", "arm_min")):
+    for name, arr in (("pu", "push"), ("pl", "pull"), ("am", "arm_min"), ("la", "la")):
         emit(1, f"{names(name + '{j}', C3)} = {names(arr + '[{j}]', C3)}")
-    emit(1, "f0 = f1 = f2 = 0.0")
+    emit(1, "f0 = f1 = f2 = 0.0", "pay = pay_0", "warm = np.nan")
     emit(1, "for i in range(N):")
     finite = " and ".join(f"isfinite(q{j}) and isfinite(v{j})" for j in J)
-    emit(2, f"if not ({finite}):", "    return i")
+    emit(2, f"if not ({finite} and isfinite(pay)):", "    return i")
     state = names("q{j}") + ", " + names("v{j}")
     # the controller, from its own model, held over the step
     emit(2, "if law == 0:  # computed torque: M (qdd_ref + kd e' + kp e) + C qd + G")
@@ -237,11 +275,12 @@ def _kernel_source(n: int) -> str:
     applied(2, "q{j}", record=True)
     emit(2, "if not (same and law == 0):  # else the plant's M, C qd + G at (q, qd) are in o")
     emit(3, f"o = dyn_plant({state}, gx, gy, gz)")
-    accel(2, "q{j}", "v{j}", "a1_{j}")
+    emit(2, "pay1 = pay")
+    accel(2, "q{j}", "v{j}", "a1_{j}", 1)
     for j in J:
         emit(2, f"Q[i, {j}], QD[i, {j}], QDD[i, {j}] = q{j}, v{j}, a1_{j}")
         emit(2, f"TAU[i, {j}], CMD[i, {j}] = t{j}, u{j}")
-    emit(2, "F[i, 0], F[i, 1], F[i, 2] = f0, f1, f2")
+    emit(2, "F[i, 0], F[i, 1], F[i, 2] = f0, f1, f2", "FS[i, 0], FS[i, 1], PV[i] = sfx, sfy, pay")
     emit(2, "if i == N - 1:", "    return N")
     emit(2, "h = T[i + 1] - T[i]  # the sample grid shortens steps to fit segment durations")
     # the Runge-Kutta stages s = 2, 3, 4 with the command held
@@ -249,30 +288,49 @@ def _kernel_source(n: int) -> str:
         for j in J:
             emit(2, f"x{j} = q{j} + {step} * {vel.format(j=j)}")
             emit(2, f"y{s}_{j} = v{j} + {step} * a{s - 1}_{j}")
+        emit(2, f"pay{s} = pay + {step} * rt{s - 1}" if soil else f"pay{s} = pay")
         applied(2, "x{j}", record=False)
         emit(2, f"o = dyn_plant({names('x{j}')}, {names(f'y{s}_{{j}}')}, gx, gy, gz)")
-        accel(2, "x{j}", f"y{s}_{{j}}", f"a{s}_{{j}}")
+        accel(2, "x{j}", f"y{s}_{{j}}", f"a{s}_{{j}}", s)
     for j in J:
         emit(2, f"q{j} += h / 6 * (v{j} + 2 * y2_{j} + 2 * y3_{j} + y4_{j})")
         emit(2, f"v{j} += h / 6 * (a1_{j} + 2 * a2_{j} + 2 * a3_{j} + a4_{j})")
+    if soil:
+        emit(2, "pay = min(pay + h / 6 * (rt1 + 2 * rt2 + 2 * rt3 + rt4), capacity)")
     emit(1, "return N")
     return "\n".join(L)
 
 
 @functools.lru_cache(maxsize=8)
-def _jitted(n: int, plant_source: str, model_source: str):
-    """The kernel for n joints compiled with the machine's closed forms as globals."""
+def _jitted(n: int, plant_source: str, model_source: str, unit_source: str | None):
+    """The kernel for n joints compiled with the machine's closed forms as globals; with the
+    payload's (`unit_source`, a unit point mass in the bucket) it is the soil kernel."""
+    import inspect
+
+    from . import _fast_soil
+
     ns: dict = {}
     pre = "from math import cos, sin, sqrt, tanh, isfinite\n"
     exec(pre + plant_source.replace("def dynamics", "def dyn_plant"), ns)
     exec(pre + model_source.replace("def dynamics", "def dyn_model").replace(
         "def gravity", "def grav_model"), ns)  # fmt: skip
-    import inspect
-
+    if unit_source is not None:
+        exec(pre + unit_source.replace("def dynamics", "def dyn_unit"), ns)
     exec("import math\n" + inspect.getsource(_moment_arms).replace("_moment_arms", "arms"), ns)
-    exec(pre + _kernel_source(n), ns)
+    exec("import numpy as np\n" + pre + _kernel_source(n, unit_source is not None), ns)
     jit = numba.njit(cache=False, error_model="numpy")
-    for name in ("dyn_plant", "dyn_model", "grav_model", "arms", "_kernel"):
+    helpers = ("planar_points", "tip_force_torques", "terrain_height_and_slope", "fee_objective",
+               "parabola_vertex", "fee_beta", "balovnev_coefficient", "cutting_force",
+               "soil_on_tip")  # fmt: skip
+    for name in helpers:  # compiled here so that they resolve each other as compiled functions
+        exec(inspect.getsource(getattr(_fast_soil, name)), ns)
+    # the helpers' module constants (model codes, parameter indices, grid), frozen at compile time
+    consts = vars(_fast_soil).items()
+    ns.update({k: v for k, v in consts if isinstance(v, int | float) and not isinstance(v, bool)})
+    names = ["dyn_plant", "dyn_model", "grav_model", "arms", *helpers, "_kernel"]
+    if unit_source is not None:
+        names.insert(0, "dyn_unit")
+    for name in names:
         if name == "dyn_model" and model_source == plant_source:
             ns[name] = ns["dyn_plant"]  # compiled once
         else:
@@ -299,17 +357,35 @@ def _arm_min(machine):
     return _arm_min_for(machine.parameter_key(), machine)
 
 
-def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k, stop_c, lo, hi):  # fmt: skip
-    """The compiled RK4 loop for one rollout; returns (N run, Q, QD, QDD, TAU, CMD, F)."""
+def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k, stop_c, lo, hi, loads=None, soil=None):  # fmt: skip
+    """The compiled RK4 loop for one rollout.
+
+    loads : (N, 3, 2) or None
+        The cycle's constant tip force [N] in the digging plane at each step's start, middle and
+        end (Runge-Kutta stages 1, 2-3, 4).
+    soil : dict or None
+        P (soil_parameters), px, py (the terrain's polyline [m]), capacity [m^3], density
+        [kg/m^3], unit (the machine with a unit point mass at the payload's centre of mass).
+
+    Returns (N run, Q, QD, QDD, TAU, CMD, F (N, 3) cylinder forces, FS (N, 2) tip force in the
+    digging plane, PV (N,) payload volume).
+    """
+    from . import _fast_soil
+
     plant_src = _dynamics_source(machine)
     model_src = plant_src if model is machine else _dynamics_source(model)
-    kernel = _jitted(machine.n, plant_src, model_src)
+    unit_src = None if soil is None else _dynamics_source(soil["unit"])
+    kernel = _jitted(machine.n, plant_src, model_src, unit_src)
     hyd = machine.hydraulics
     N, n = ref.q.shape
     Q, QD, QDD, TAU, CMD = (np.zeros((N, n)) for _ in range(5))
-    F = np.zeros((N, 3))
+    F, FS, PV = np.zeros((N, 3)), np.zeros((N, 2)), np.zeros(N)
     push = np.array([c.push_capacity for c in hyd.cylinders])
     pull = np.array([c.pull_capacity for c in hyd.cylinders])
+    FL = np.zeros((N, 3, 2)) if loads is None else np.ascontiguousarray(loads, dtype=float)
+    if soil is None:
+        soil = dict(P=np.zeros(_fast_soil._SIZE), px=np.zeros(1), py=np.zeros(1), capacity=0.0,
+                    density=0.0)  # fmt: skip
     ran = kernel(
         model_src == plant_src, np.array(q0, float), np.array(qd0, float), ref.t, ref.q, ref.qd, ref.qdd,
         np.asarray(kp, float), np.asarray(kd, float), 0 if law == "computed-torque" else 1,
@@ -317,6 +393,8 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
         _geometry(machine), _arm_min(machine), push, pull, bool(force_limits), bool(end_stops),
         np.asarray(lo, float), np.asarray(hi, float), np.asarray(stop_k, float), np.asarray(stop_c, float),
         np.asarray(machine.friction_viscous, float), np.asarray(machine.friction_coulomb, float), 1e-3,
-        Q, QD, QDD, TAU, CMD, F,
+        np.asarray(machine.a[n - 3:], float), loads is not None, FL,
+        soil["P"], soil["px"], soil["py"], float(soil["capacity"]), float(soil["density"]), 0.0,
+        Q, QD, QDD, TAU, CMD, F, FS, PV,
     )  # fmt: skip
-    return ran, Q, QD, QDD, TAU, CMD, F
+    return ran, Q, QD, QDD, TAU, CMD, F, FS, PV

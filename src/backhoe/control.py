@@ -4,7 +4,7 @@
 rad/s] as measured; the result is (B, n) [N m]. Each controller holds its own *model* of the
 machine, which may differ from the simulated plant (model mismatch).
 
-Gains are per joint: ``kp`` [1/s^2] and ``kd`` [1/s] for the computed-torque law (they set the
+Gains are per joint (one row per rollout when given as a (B, n) array): ``kp`` [1/s^2] and ``kd`` [1/s] for the computed-torque law (they set the
 error dynamics e'' + kd e' + kp e = 0 directly); ``kp`` [N m/rad] and ``kd`` [N m s/rad] for PD
 with gravity compensation (Koivo's example); ``kp`` [N/m], ``ki`` [N/(m s)], ``kd`` [N s/m] in
 cylinder space for the cylinder PID.

@@ -215,6 +215,27 @@ def _planar_ik(machine, k, swing_angle, X, Y, phi, branch):
     return qr, ""
 
 
+def _planar_ik_batch(machine, k, swing_angle, X, Y, phi, branch):
+    """_planar_ik for many targets at once: (q (N, n), ok (N,)); rows not ok are left to
+    _planar_ik, which tells why."""
+    a2, a3, a4 = machine.a[k:]
+    wx, wy = X - a4 * np.cos(phi), Y - a4 * np.sin(phi)
+    c3 = (wx * wx + wy * wy - a2 * a2 - a3 * a3) / (2 * a2 * a3)
+    ok = np.abs(c3) <= 1 + 1e-12
+    s3 = np.sqrt(np.maximum(0.0, 1 - c3 * c3)) * (-1 if branch == "elbow-up" else 1)
+    t3 = np.arctan2(s3, np.clip(c3, -1.0, 1.0))
+    t2 = np.arctan2(wy, wx) - np.arctan2(a3 * s3, a2 + a3 * c3)
+    theta = np.empty((X.size, machine.n))
+    if k == 1:
+        theta[:, 0] = swing_angle
+    theta[:, k], theta[:, k + 1], theta[:, k + 2] = t2, t3, phi - t2 - t3
+    qr = theta - machine.theta_offset
+    lo, hi = machine.q_limits[:, 0], machine.q_limits[:, 1]
+    qr = qr + 2 * np.pi * np.ceil((lo - qr) / (2 * np.pi))  # as _wrap_into
+    ok &= np.all(qr <= hi + 1e-12, axis=1)
+    return qr, ok
+
+
 def inverse_kinematics(machine: Machine, tip, bucket_angle, branch: str = "elbow-up") -> IKResult:
     """Joint angles that put the bucket tip at `tip` with the bucket link at `bucket_angle`.
 
@@ -249,8 +270,29 @@ def inverse_kinematics(machine: Machine, tip, bucket_angle, branch: str = "elbow
     zc = float(np.sum(machine.d[k:]))  # the planar links' offset along z of the digging plane
     q = np.full((p.shape[0], n), np.nan)
     ok = np.zeros(p.shape[0], dtype=bool)
+    # every target at once on its first candidate (the tip ahead of the swing axis); the rows
+    # this does not solve go through the case analysis below, one by one
+    x, y, z = p.T
+    if k == 1:
+        sa = np.sign(np.sin(machine.alpha[0]))
+        lateral = -sa * zc
+        rad2 = x * x + y * y
+        inside = rad2 < lateral**2
+        root = np.sqrt(np.where(inside, lateral**2, rad2) - lateral**2)
+        swing = np.arctan2(y, x) - np.arctan2(lateral, root)
+        qb, okb = _planar_ik_batch(
+            machine, k, swing, root - machine.a[0], sa * (z - machine.d[0]), phi, branch
+        )
+        okb &= ~inside
+    else:
+        qb, okb = _planar_ik_batch(machine, k, None, x, y, phi, branch)
+        okb &= np.abs(z - zc) <= 1e-9 * max(1.0, abs(zc))
+    q[okb], ok[okb] = qb[okb], True
     msgs = []
     for r in range(p.shape[0]):
+        if ok[r]:
+            msgs.append("ok")
+            continue
         x, y, z = p[r]
         if k == 1:
             # the tip's radius fixes the swing up to a half turn: try the tip ahead of the swing

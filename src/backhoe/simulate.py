@@ -218,6 +218,37 @@ def _soils(soil):
     return (load_soil(soil) if isinstance(soil, str) else soil), None
 
 
+def _plane_axes(machine, q) -> np.ndarray:
+    """(N, 3, 2): the digging plane's x and y axes in the base frame (frame {k}, k = n - 3, is
+    the base for 3 joints and turns with the swing for 4)."""
+    from .kinematics import dh_transform
+
+    k = machine.n - 3
+    R = np.broadcast_to(np.eye(3), (q.shape[0], 3, 3))
+    for j in range(k):
+        T = dh_transform(
+            q[:, j : j + 1] + machine.theta_offset[j],
+            machine.d[j : j + 1], machine.a[j : j + 1], machine.alpha[j : j + 1],
+        )  # fmt: skip
+        R = R @ T[:, 0, :3, :3]
+    return R[:, :, :2]
+
+
+def _stage_loads(ref, n) -> np.ndarray:
+    """(N, 3, 2): each cycle segment's constant tip force in the digging plane [N] at every step's
+    start, middle and end, the segment found as the numpy path's load_at finds it."""
+    t = ref.t
+    h = np.diff(t, append=t[-1])
+    forces = np.array(
+        [np.zeros(2) if x is None else x.soil_force_in_plane(1.0) for x in ref.loads]
+    )  # the physical conventions' normal sign
+    out = np.empty((t.size, 3, 2))
+    for s, tt in enumerate((t, t + 0.5 * h, t + h)):
+        i = np.clip(np.searchsorted(t, tt, side="left"), 0, t.size - 1)
+        out[:, s] = forces[ref.segment[i]]
+    return out
+
+
 def _reference(machine, cycle, dt):
     from .trajectory import sample_cycle
 
@@ -262,27 +293,31 @@ def simulate(
     controller : {"computed-torque", "pd-gravity", "cylinder-pid"}, a callable, or None
         None (or a passive run) applies no actuator torque. A callable gets (t, q, qd, ref) with
         (B, n) arrays and returns (B, n) torques.
-    soil : Soil, preset name or None
+    soil : Soil, preset name, a list of them, or None
         With `terrain`: the soil force along the path and the payload it leaves in the bucket.
+        A list gives one soil per rollout (a Monte Carlo over soils; its length sets B).
     dt : float
         Control and output step [s].
     integrator : {"rk4", "solve_ivp"}
     gains : dict, optional
-        Controller gains (see :mod:`backhoe.control`).
+        Controller gains (see :mod:`backhoe.control`): one value, one per joint, or a (B, n)
+        array of one row per rollout (a Monte Carlo over gains; B must agree with q0's and the
+        soils').
     model : Machine, optional
         The machine the controller believes in (model mismatch); default the plant.
     noise : float
         Standard deviation of measurement noise on q [rad] and qd [rad/s] seen by the controller.
     q0, qd0 : array_like (n,) or (B, n)
-        Initial state (default: the cycle's start at rest).
+        Initial state (default: the cycle's start at rest), shared by every rollout when (n,).
     force_limits, end_stops : bool
         Switch the relief-pressure limits and the stroke end-stops.
     fast : bool or None
         Use the compiled kernel (numba, ``pip install backhoe[fast]``) for rk4 with
-        ``hold=True``, a named computed-torque or PD-gravity controller, no soil, no cycle loads
-        and no noise (batches run rollout by rollout): the same numbers, several hundred times
-        faster. None uses
-        it when those conditions hold and numba is installed; False never; True requires it.
+        ``hold=True``, a named computed-torque or PD-gravity controller and no noise, with or
+        without soil (any model) or cycle loads (batches run rollout by rollout): the same
+        numbers (to ~1e-12 rad; with McKyes soil to the sensitivity of the cut's on/off
+        switching, ~1e-8 rad), hundreds to thousands of times faster. None uses it when those
+        conditions hold and numba is installed; False never; True requires it.
     cycle_loads : bool
         Apply each cycle segment's constant resistive force (`load` in the cycle file) when no soil
         model is given; False simulates the motion without any tip load.
@@ -445,16 +480,23 @@ def simulate(
     if fast is not False:
         from . import _fast
 
-        loads_active = cycle_loads and ref is not None and any(x is not None for x in ref.loads)
+        loads_active = (
+            cycle_loads and ref is not None and soil_obj is None
+            and any(x is not None for x in ref.loads)
+        )  # fmt: skip
+        k = n - 3
+        planar = bool(np.all(machine.d[k:] == 0) and np.all(machine.alpha[k:] == 0))
         eligible = (
-            integrator == "rk4" and hold and ref is not None and soil_obj is None
-            and noise == 0 and not loads_active and machine.hydraulics is not None
-            and controller in ("computed-torque", "pd-gravity")
+            integrator == "rk4" and hold and ref is not None and noise == 0
+            and machine.hydraulics is not None and controller in ("computed-torque", "pd-gravity")
+            and (planar or (soil_obj is None and not loads_active))
+            and (not loads_active or all(x is None or x.form in (None, "jacobian") for x in ref.loads))
         )  # fmt: skip
         if fast and not (eligible and _fast.available()):
             raise InputError(
                 "`fast=True` needs numba and: rk4 with hold=True, a computed-torque or pd-gravity "
-                "controller, no soil, no cycle loads, no noise, a machine with cylinders"
+                "controller, no noise, a machine with cylinders (and, with soil or cycle loads, "
+                "a planar boom-arm-bucket chain: DH d = alpha = 0)"
             )
         use_fast = eligible and _fast.available()
 
@@ -467,16 +509,38 @@ def simulate(
 
     if use_fast:
         shortest = N
+        loads_arr = _stage_loads(ref, n) if loads_active else None
+        if soil_obj is not None:
+            from . import _fast_soil
+            from .soil.interaction import MIN_RAKE, soil_state
+
+            # the numpy soil model once at the start: the same checks and errors for the soil
+            soil_state(machine, q, qd, soil_obj, soil_model, terrain_obj, payload)
+            hyd = machine.hydraulics
+            r_lip = machine.a[-1] - hyd.tooth_length
+            pts = terrain_obj.points
         for j in range(B):  # the kernel runs one rollout at a time
-            ran, Qf, QDf, QDDf, TAUf, CMDf, Ff = _fast.run_fast(
+            soil_j = None
+            if soil_obj is not None:
+                soil_j = dict(
+                    P=_fast_soil.soil_parameters(soil_model, soil_obj, j, machine.bucket, r_lip, MIN_RAKE),
+                    px=np.ascontiguousarray(pts[:, 0]), py=np.ascontiguousarray(pts[:, 1]),
+                    capacity=machine.bucket.heaped_capacity,
+                    density=float(np.ravel(plant.density)[j] if np.ndim(plant.density) else plant.density),
+                    unit=plant.unit,
+                )  # fmt: skip
+            ran, Qf, QDf, QDDf, TAUf, CMDf, Ff, FSf, PVf = _fast.run_fast(
                 machine, model if model is not None else machine, ref, q[j], qd[j], controller,
                 ctrl.kp[j] if ctrl.kp.ndim == 2 else ctrl.kp,
-                ctrl.kd[j] if ctrl.kd.ndim == 2 else ctrl.kd, force_limits, end_stops, plant.stop_k, plant.stop_c, plant.lo,
-                plant.hi,
+                ctrl.kd[j] if ctrl.kd.ndim == 2 else ctrl.kd, force_limits, end_stops,
+                plant.stop_k, plant.stop_c, plant.lo, plant.hi, loads=loads_arr, soil=soil_j,
             )  # fmt: skip
             out["q"][:, j], out["qd"][:, j], out["qdd"][:, j] = Qf, QDf, QDDf
             out["tau"][:, j], out["cmd"][:, j] = TAUf, CMDf
             f_out[:, j] = Ff
+            if loads_arr is not None or soil_j is not None:  # the tip force in the base frame
+                F_out[:, j] = np.einsum("nij,nj->ni", _plane_axes(machine, Qf), FSf)
+            V_out[:, j] = PVf
             shortest = min(shortest, ran)
         if shortest < N:
             success, message = False, f"the state became non-finite at t = {t_grid[shortest]:.4f} s"

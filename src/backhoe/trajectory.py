@@ -438,25 +438,25 @@ def _cartesian_segment(machine, seg: Segment, q0: np.ndarray, dt: float):
             f"segment '{seg.name}': the start pose is not on the '{seg.branch}' inverse-kinematics "
             "branch; set `branch` to the other one"
         )
-    # rates and accelerations from the planar Jacobian: [pd, phid] = J qd
+    # rates and accelerations from the planar Jacobian: [pd, phid] = J qd, every sample at once
     qd = np.zeros_like(q)
     qdd = np.zeros_like(q)
     a = machine.a[k:]
     cum = np.cumsum(q[:, k:] + machine.theta_offset[k:], axis=1)
-    for i in range(t.size):
-        J = np.zeros((3, 3))
-        for j in range(3):
-            for m in range(j, 3):
-                J[0, j] += -a[m] * math.sin(cum[i, m])
-                J[1, j] += a[m] * math.cos(cum[i, m])
-            J[2, j] = 1.0
-        qd_i = np.linalg.solve(J, np.array([V[i, 0], V[i, 1], phid[i]]))
-        w = np.cumsum(qd_i)
-        bias = -np.array(
-            [np.sum(a * w**2 * np.cos(cum[i])), np.sum(a * w**2 * np.sin(cum[i])), 0.0]
-        )
-        qdd_i = np.linalg.solve(J, np.array([A[i, 0], A[i, 1], phidd[i]]) - bias)
-        qd[i, k:], qdd[i, k:] = qd_i, qdd_i
+    J = np.ones((t.size, 3, 3))
+    J[:, 0] = -np.cumsum((a * np.sin(cum))[:, ::-1], axis=1)[:, ::-1]  # sum over links m >= j
+    J[:, 1] = np.cumsum((a * np.cos(cum))[:, ::-1], axis=1)[:, ::-1]
+    qd_ = np.linalg.solve(J, np.column_stack([V, phid])[..., None])[..., 0]
+    w2 = np.cumsum(qd_, axis=1) ** 2
+    bias = -np.column_stack(
+        [
+            np.sum(a * w2 * np.cos(cum), axis=1),
+            np.sum(a * w2 * np.sin(cum), axis=1),
+            np.zeros(t.size),
+        ]
+    )
+    qdd_ = np.linalg.solve(J, (np.column_stack([A, phidd]) - bias)[..., None])[..., 0]
+    qd[:, k:], qdd[:, k:] = qd_, qdd_
     return t, q, qd, qdd
 
 

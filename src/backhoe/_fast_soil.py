@@ -1,0 +1,239 @@
+"""The soil's force on the bucket tip at one pose, on scalars, for the compiled kernel.
+
+The same geometry and models as :func:`backhoe.soil.interaction.soil_state` and
+:func:`backhoe.soil.models.soil_force` (docs/soil.md), written for one state at a time so that
+numba compiles them into the closed loop. The planar chain (boom, arm, bucket; DH d = 0 and
+alpha = 0) is summed directly in the digging plane instead of through 4x4 transforms. McKyes'
+failure angle is found as in soil_force (721-point grid, then parabolas) on entering the cut, and
+afterwards from the previous evaluation's angle (parabolas only), which finds the same minimum
+with 9 instead of 727 evaluations.
+
+`P` packs the soil and bucket numbers (see :func:`soil_parameters`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+# model codes
+MCKYES, BALOVNEV, ZELENIN, CONSTANT = 0, 1, 2, 3
+MODEL_CODES = {"mckyes": MCKYES, "balovnev": BALOVNEV, "zelenin": ZELENIN, "constant": CONSTANT}
+
+# P[...]: indices of the packed parameters
+(_MODEL, _GAMMA, _C, _CA, _PHI, _DELTA, _BLOW, _WIDTH, _PLATE, _RLIP, _MINRAKE, _EDGE_T, _EDGE_A,
+ _SIDE_T, _SIDE_L, _ZK, _CF, _CSPLIT, _SIZE) = range(19)  # fmt: skip
+
+
+def soil_parameters(model: str, soil, j: int, bucket, r_lip: float, min_rake: float) -> np.ndarray:
+    """(_SIZE,) floats for rollout j's soil: a Soil or ConstantResistance, or element j of a
+    batch of them."""
+
+    def pick(x):
+        return float(np.ravel(x)[j] if np.ndim(x) else x)
+
+    P = np.zeros(_SIZE)
+    P[_MODEL] = MODEL_CODES[model]
+    if model == "constant":
+        P[_CF], P[_CSPLIT] = pick(soil.force), pick(soil.split_angle)
+    else:
+        P[_GAMMA], P[_C], P[_CA], P[_PHI], P[_DELTA] = (
+            pick(soil.gamma), pick(soil.c), pick(soil.c_a), pick(soil.phi), pick(soil.delta)
+        )  # fmt: skip
+        P[_BLOW] = pick(soil.blow_count) if soil.blow_count is not None else np.nan
+    g = bucket.geometry
+    P[_WIDTH], P[_PLATE], P[_RLIP], P[_MINRAKE] = bucket.width, bucket.plate_angle, r_lip, min_rake
+    P[_EDGE_T], P[_EDGE_A] = g.edge_thickness, g.edge_angle
+    P[_SIDE_T], P[_SIDE_L] = g.side_plate_thickness, g.side_plate_length
+    P[_ZK] = g.zelenin_coefficient if g.zelenin_coefficient is not None else np.nan
+    return P
+
+
+def terrain_height_and_slope(x, px, py):
+    """h(x) and dh/dx of the polyline (px, py), flat beyond its ends (as Terrain)."""
+    m = px.shape[0]
+    if m == 1:
+        return py[0], 0.0
+    if x <= px[0]:
+        return py[0], 0.0
+    if x >= px[m - 1]:
+        return py[m - 1], 0.0
+    j = 1
+    while px[j] < x:  # the first vertex at or right of x
+        j += 1
+    slope = (py[j] - py[j - 1]) / (px[j] - px[j - 1])
+    if x == px[j]:
+        return py[j], slope
+    return py[j - 1] + (x - px[j - 1]) * slope, slope
+
+
+def fee_objective(beta, alpha, phi, delta, gd, c, ca, q):
+    """McKyes' F / (w d) [Pa] at failure angle beta; inf where the wedge is inadmissible."""
+    cot_a = math.cos(alpha) / math.sin(alpha)
+    cot_b = math.cos(beta) / math.sin(beta)
+    cot_bp = math.cos(beta + phi) / math.sin(beta + phi)
+    D = math.cos(alpha + delta) + math.sin(alpha + delta) * cot_bp
+    if not D > 1e-12 or beta + phi >= math.pi:
+        return math.inf
+    f = gd * ((cot_a + cot_b) / (2.0 * D)) + c * ((1.0 + cot_b * cot_bp) / D)
+    f = f + ca * ((1.0 - cot_a * cot_bp) / D)
+    f = f + q * ((cot_a + cot_b) / D)
+    return f if math.isfinite(f) else math.inf
+
+
+def parabola_vertex(x, h, f_lo, f_mid, f_hi):
+    curv = f_lo - 2.0 * f_mid + f_hi
+    if not (math.isfinite(curv) and curv > 0):
+        return x
+    shift = 0.5 * h * (f_lo - f_hi) / curv
+    return x + min(max(shift, -h), h)
+
+
+GRID = 721
+GRID_H = (math.pi / 2) / (GRID + 1)
+
+
+def fee_beta(alpha, phi, delta, gd, c, ca, q, warm):
+    """The failure angle minimising the FEE force; `warm` the previous one or NaN."""
+    h = GRID_H
+    beta = math.nan
+    if math.isfinite(warm):  # bracketed around the previous angle?
+        f0 = fee_objective(warm, alpha, phi, delta, gd, c, ca, q)
+        fl = fee_objective(warm - h, alpha, phi, delta, gd, c, ca, q)
+        fh = fee_objective(warm + h, alpha, phi, delta, gd, c, ca, q)
+        if (
+            warm - h > 0
+            and warm + h < math.pi / 2
+            and f0 <= fl
+            and f0 <= fh
+            and math.isfinite(fl + fh)
+        ):
+            beta = parabola_vertex(warm, h, fl, f0, fh)
+    if not math.isfinite(beta):  # the grid, as soil_force
+        best, kbest = math.inf, -1
+        for k in range(GRID):
+            f = fee_objective((k + 1) * h, alpha, phi, delta, gd, c, ca, q)
+            if f < best:
+                best, kbest = f, k
+        if kbest < 0:
+            return math.nan
+        fl = math.inf
+        fh = math.inf
+        if kbest > 0:
+            fl = fee_objective(kbest * h, alpha, phi, delta, gd, c, ca, q)
+        if kbest < GRID - 1:
+            fh = fee_objective((kbest + 2) * h, alpha, phi, delta, gd, c, ca, q)
+        beta = parabola_vertex((kbest + 1) * h, h, fl, best, fh)
+    for step in (h * 1e-2, h * 1e-4):
+        fl = fee_objective(beta - step, alpha, phi, delta, gd, c, ca, q)
+        f0 = fee_objective(beta, alpha, phi, delta, gd, c, ca, q)
+        fh = fee_objective(beta + step, alpha, phi, delta, gd, c, ca, q)
+        beta = parabola_vertex(beta, step, fl, f0, fh)
+    return beta
+
+
+def balovnev_coefficient(x, phi, delta):
+    sp = math.sin(phi)
+    big = math.asin(math.sin(delta) / sp)
+    if x <= 0.5 * (big - delta):
+        return (1.0 - sp * math.cos(2.0 * x)) / (1.0 - sp)
+    return (
+        math.cos(delta) * (math.cos(delta) + math.sqrt(sp**2 - math.sin(delta) ** 2)) / (1.0 - sp)
+        * math.exp((2.0 * x - math.pi + delta + big) * math.tan(phi))
+    )  # fmt: skip
+
+
+def cutting_force(P, d, alpha, q, warm):
+    """(horizontal, vertical, failure angle) [N, N, rad] on a cut of depth d > 0 at rake alpha."""
+    model = int(P[_MODEL])
+    w = P[_WIDTH]
+    if model == CONSTANT:
+        return P[_CF] * math.cos(P[_CSPLIT]), P[_CF] * math.sin(P[_CSPLIT]), math.nan
+    g, c, ph, de = P[_GAMMA], P[_C], P[_PHI], P[_DELTA]
+    ad = alpha + de
+    if model == MCKYES:
+        beta = fee_beta(alpha, ph, de, g * d, c, P[_CA], q, warm)
+        cot_a = math.cos(alpha) / math.sin(alpha)
+        cot_b = math.cos(beta) / math.sin(beta)
+        cot_bp = math.cos(beta + ph) / math.sin(beta + ph)
+        D = math.cos(ad) + math.sin(ad) * cot_bp
+        F = w * g * d**2 * ((cot_a + cot_b) / (2.0 * D)) + w * c * d * ((1.0 + cot_b * cot_bp) / D)
+        F = F + w * P[_CA] * d * ((1.0 - cot_a * cot_bp) / D)
+        F = F + w * q * d * ((cot_a + cot_b) / D)
+        return F * math.sin(ad), -F * math.cos(ad), beta
+    cot_ad = math.cos(ad) / math.sin(ad)
+    if model == BALOVNEV:
+        ka = (1 - math.sin(ph)) / (1 + math.sin(ph))
+        ccot = c / math.tan(ph)
+        e, ea, s, ls = P[_EDGE_T], P[_EDGE_A], P[_SIDE_T], P[_SIDE_L]
+        a1 = balovnev_coefficient(alpha, ph, de)
+        a2 = balovnev_coefficient(ea, ph, de)
+        a3 = balovnev_coefficient(math.pi / 2, ph, de)
+        cot_a = math.cos(alpha) / math.sin(alpha)
+        t1 = w * d * a1 * (1 + cot_a * math.tan(de)) * (g * d / 2 + ccot + q)
+        t2 = w * e * a2 * (1 + math.tan(de) / math.tan(ea)) * (g * e / 2 + ccot + q + g * d * ka)
+        t3 = d * a3 * (2 * s + 4 * ls * math.tan(de)) * (g * d / 2 + ccot + q)
+        fh = t1 + t2 + t3
+        return fh, -fh * cot_ad, math.nan
+    # zelenin (kgf: 9.80665 N)
+    p_kgf = (
+        P[_BLOW] * (100.0 * d) ** 1.35 * (1 + 2.6 * w) * (1 + 0.0075 * math.degrees(alpha)) * P[_ZK]
+    )
+    fh = 9.80665 * p_kgf
+    return fh, -fh * cot_ad, math.nan
+
+
+def planar_points(qa, qb, qc, a0, a1, a2):
+    """The arm pin, the bucket pivot and the tip in the digging plane [m] at DH angles
+    (qa, qb, qc) (offsets added) of the boom, arm and bucket."""
+    c1, c2, c3 = qa, qa + qb, qa + qb + qc
+    x1, y1 = a0 * math.cos(c1), a0 * math.sin(c1)
+    x2, y2 = x1 + a1 * math.cos(c2), y1 + a1 * math.sin(c2)
+    return x1, y1, x2, y2, x2 + a2 * math.cos(c3), y2 + a2 * math.sin(c3)
+
+
+def tip_force_torques(qa, qb, qc, a0, a1, a2, fx, fy):
+    """The generalised force [N m] on boom, arm and bucket of a force (fx, fy) [N] on the tip,
+    in the digging plane: (z x (tip - joint)) . F (it has no moment about a swing axis, which
+    lies in that plane)."""
+    x1, y1, x2, y2, tx, ty = planar_points(qa, qb, qc, a0, a1, a2)
+    return tx * fy - ty * fx, (tx - x1) * fy - (ty - y1) * fx, (tx - x2) * fy - (ty - y2) * fx
+
+
+def soil_on_tip(qa, qb, qc, va, vb, vc, payload, a0, a1, a2, P, px, py, warm):
+    """At DH angles (qa, qb, qc) (offsets added) and rates: the generalised soil force on the three
+    planar joints [N m], the soil force on the tip in the digging plane (Fx, Fy) [N], the rate the
+    bucket sweeps soil [m^3/s] and the failure angle (NaN when not cutting or not McKyes)."""
+    c1, c2, c3 = qa, qa + qb, qa + qb + qc
+    w1, w2, w3 = va, va + vb, va + vb + vc
+    x1, y1, x2, y2, tx, ty = planar_points(qa, qb, qc, a0, a1, a2)  # (x2, y2): the bucket pivot
+    vx = -(a0 * w1 * math.sin(c1) + a1 * w2 * math.sin(c2) + a2 * w3 * math.sin(c3))
+    vy = a0 * w1 * math.cos(c1) + a1 * w2 * math.cos(c2) + a2 * w3 * math.cos(c3)
+    h, slope = terrain_height_and_slope(tx, px, py)
+    norm = math.hypot(1.0, slope)
+    sx, sy = 1.0 / norm, slope / norm
+    nx, ny = -sy, sx
+    depth = max(h - ty, 0.0)
+    lx, ly = x2 - tx, y2 - ty
+    ln = math.sqrt(lx * lx + ly * ly)
+    lx, ly = lx / ln, ly / ln
+    cp, spl = math.cos(P[_PLATE]), math.sin(P[_PLATE])
+    pxh, pyh = cp * lx - spl * ly, spl * lx + cp * ly
+    along = pxh * sx + pyh * sy
+    sign = -1.0 if along >= 0 else 1.0  # m = -sign(along) s, with along == 0 taken as +
+    mx, my = sign * sx, sign * sy
+    up = pxh * nx + pyh * ny
+    rake = math.atan2(up, abs(along))
+    v_cut = vx * mx + vy * my
+    if not (depth > 0 and up > 0 and v_cut > 0 and rake >= P[_MINRAKE]):
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, math.nan
+    q = P[_GAMMA] * payload / (P[_WIDTH] * P[_RLIP])
+    H, V, beta = cutting_force(P, depth, rake, q, warm)
+    fx, fy = -H * mx + V * nx, -H * my + V * ny
+    # generalised force of a tip force: z x (tip - joint) . F per joint
+    g0 = tx * fy - ty * fx
+    g1 = (tx - x1) * fy - (ty - y1) * fx
+    g2 = (tx - x2) * fy - (ty - y2) * fx
+    rate = P[_WIDTH] * depth * v_cut
+    return g0, g1, g2, fx, fy, rate, beta
