@@ -12,6 +12,7 @@ cylinder space for the cylinder PID.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -152,6 +153,20 @@ class CylinderPID:
         return self.law(t, q, qd, ref, self._integral)
 
 
+def mid_range_inertia(machine) -> np.ndarray:
+    """(n,) [kg m^2]: the diagonal of M at the middle of the stroke-limited joint ranges (the
+    scale of the PD defaults and of the simulator's end-stops); computed once per machine."""
+    return _mid_range_inertia(machine.parameter_key(), machine).copy()
+
+
+@functools.lru_cache(maxsize=32)
+def _mid_range_inertia(key, machine):
+    from .hydraulics.api import joint_limits
+
+    mid = joint_limits(machine).mean(axis=1)
+    return np.diag(dyn.mass_matrix(machine, mid, method="lagrange-euler"))
+
+
 # default gains (docs/simulation.md): error dynamics with natural frequency 10 rad/s, critical damping
 _OMEGA = 10.0
 
@@ -179,10 +194,7 @@ def make_controller(name: str, model, gains: dict | None = None):
             _gains("kd", gains.get("kd", 2 * _OMEGA), n),
         )
     if name == "pd-gravity":
-        from .hydraulics.api import joint_limits
-
-        mid = joint_limits(model).mean(axis=1)
-        diag = np.diag(dyn.mass_matrix(model, mid))
+        diag = mid_range_inertia(model)
         return PDGravity(
             model,
             _gains("kp", gains.get("kp", _OMEGA**2 * diag), n),

@@ -49,15 +49,10 @@ def end_stop_stiffness(machine, omega: float = STOP_OMEGA) -> tuple[np.ndarray, 
     `omega` [rad/s] on the diagonal of M at the middle of the joint ranges. simulate() uses
     STOP_OMEGA = 200 rad/s, lowered to 0.5 / dt for rk4 steps above 2.5 ms so that the explicit
     integrator stays stable (RK4's limit is omega dt = 2.8)."""
-    inertia = _joint_inertia(machine.parameter_key(), machine)
+    from .control import mid_range_inertia
+
+    inertia = mid_range_inertia(machine)
     return inertia * omega**2, 2 * inertia * omega
-
-
-@functools.lru_cache(maxsize=32)
-def _joint_inertia(key, machine):
-    from .hydraulics.api import joint_limits
-
-    return np.diag(dyn.mass_matrix(machine, joint_limits(machine).mean(axis=1)))
 
 
 COULOMB_EPS = 1e-3  # rad/s

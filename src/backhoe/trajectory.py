@@ -23,6 +23,7 @@ rate limit and an acceleration limit).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Annotated, Literal
@@ -259,11 +260,24 @@ def load_cycle(name_or_path) -> Cycle:
     """A built-in cycle by name (e.g. ``"paper-dig"``), a cycle file by path, or a Cycle."""
     if isinstance(name_or_path, Cycle):
         return name_or_path
+    if isinstance(name_or_path, str) and name_or_path in cycle_names():
+        return _builtin_cycle(name_or_path)  # package data: read once
     data, source = read_toml(
         name_or_path, preset_folder("cycles"), kind="cycle", builtin="built-in cycle",
         label="cycle", error=InputError,
     )  # fmt: skip
     return cycle_from_dict(data, source)
+
+
+@functools.lru_cache(maxsize=32)
+def _builtin_cycle(name: str) -> Cycle:
+    data, source = read_toml(
+        name, preset_folder("cycles"), kind="cycle", builtin="built-in cycle", label="cycle",
+        error=InputError,
+    )  # fmt: skip
+    cycle = cycle_from_dict(data, source)
+    cycle.start.flags.writeable = False  # shared by every caller
+    return cycle
 
 
 # --- sampling ------------------------------------------------------------------------------
