@@ -716,6 +716,14 @@ def test_compiled_kernel_equals_numpy_path_with_soil(mini, soil_model):
     b = backhoe.simulate(mini, "work-cycle", fast=True, **kw)
     assert a.success and b.success
     assert a.payload_volume.max() > 0.01 and np.abs(a.soil_force).max() > 1e3  # it digs
+    # ... and the dump segment empties the bucket, linearly to zero at its end
+    ref = backhoe.sample_cycle(mini, "work-cycle", dt=1e-2)
+    (idx,) = ref.dump_segments
+    sel = np.flatnonzero(ref.segment == idx)
+    assert a.payload_volume[sel[0] - 1] > 0.01 and a.payload_volume[sel[-1]] == pytest.approx(
+        0, abs=1e-15
+    )
+    assert np.all(np.diff(a.payload_volume[sel]) < 0)
     np.testing.assert_allclose(b.q, a.q, atol=1e-7)
     np.testing.assert_allclose(b.payload_volume, a.payload_volume, atol=1e-9)
     np.testing.assert_allclose(b.soil_force, a.soil_force, atol=1e-6 * np.abs(a.soil_force).max())

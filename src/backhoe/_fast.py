@@ -244,7 +244,7 @@ def _kernel_source(n: int, soil: bool) -> str:
         0,
         "def _kernel(same, q_0, qd_0, T, qref, qdref, qddref, kp, kd, law, off, g, geo, arm_min,"
         " push, pull, limits, stops, lo, hi, sk, sc, visc, coul, eps, la, loads, FL,"
-        " P, px, py, capacity, density, pay_0, Q, QD, QDD, TAU, CMD, F, FS, PV):",
+        " P, px, py, capacity, density, pay_0, DF, Q, QD, QDD, TAU, CMD, F, FS, PV):",
     )
     emit(1, "N = qref.shape[0]", "gx, gy, gz = g[0], g[1], g[2]")
     for name, arr in (("kp", "kp"), ("kd", "kd"), ("off", "off"), ("lo", "lo"), ("hi", "hi"),
@@ -253,7 +253,7 @@ def _kernel_source(n: int, soil: bool) -> str:
         emit(1, f"{names(name + '{j}')} = {names(arr + '[{j}]')}")
     for name, arr in (("pu", "push"), ("pl", "pull"), ("am", "arm_min"), ("la", "la")):
         emit(1, f"{names(name + '{j}', C3)} = {names(arr + '[{j}]', C3)}")
-    emit(1, "f0 = f1 = f2 = 0.0", "pay = pay_0", "warm = np.nan")
+    emit(1, "f0 = f1 = f2 = 0.0", "pay = pay_0", "warm = np.nan", "dumped = 0.0")
     emit(1, "for i in range(N):")
     finite = " and ".join(f"isfinite(q{j}) and isfinite(v{j})" for j in J)
     emit(2, f"if not ({finite} and isfinite(pay)):", "    return i")
@@ -296,7 +296,15 @@ def _kernel_source(n: int, soil: bool) -> str:
         emit(2, f"q{j} += h / 6 * (v{j} + 2 * y2_{j} + 2 * y3_{j} + y4_{j})")
         emit(2, f"v{j} += h / 6 * (a1_{j} + 2 * a2_{j} + 2 * a3_{j} + a4_{j})")
     if soil:
-        emit(2, "pay = min(pay + h / 6 * (rt1 + 2 * rt2 + 2 * rt3 + rt4), capacity)")
+        emit(
+            2,
+            "new = min(pay + h / 6 * (rt1 + 2 * rt2 + 2 * rt3 + rt4), capacity)",
+            "if isfinite(DF[i + 1]):  # a dump segment empties the bucket linearly",
+            "    if not isfinite(DF[i]):",
+            "        dumped = pay  # the payload as the segment starts",
+            "    new = dumped * DF[i + 1]",
+            "pay = new",
+        )
     emit(1, "return N")
     return "\n".join(L)
 
@@ -365,7 +373,8 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
         end (Runge-Kutta stages 1, 2-3, 4).
     soil : dict or None
         P (soil_parameters), px, py (the terrain's polyline [m]), capacity [m^3], density
-        [kg/m^3], unit (the machine with a unit point mass at the payload's centre of mass).
+        [kg/m^3], unit (the machine with a unit point mass at the payload's centre of mass),
+        dump (N,) (the payload's fraction left at the samples of a dump segment, NaN elsewhere).
 
     Returns (N run, Q, QD, QDD, TAU, CMD, F (N, 3) cylinder forces, FS (N, 2) tip force in the
     digging plane, PV (N,) payload volume).
@@ -395,6 +404,7 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
         np.asarray(machine.friction_viscous, float), np.asarray(machine.friction_coulomb, float), 1e-3,
         np.asarray(machine.a[n - 3:], float), loads is not None, FL,
         soil["P"], soil["px"], soil["py"], float(soil["capacity"]), float(soil["density"]), 0.0,
+        np.ascontiguousarray(soil.get("dump", np.full(N, np.nan)), dtype=float),
         Q, QD, QDD, TAU, CMD, F, FS, PV,
     )  # fmt: skip
     return ran, Q, QD, QDD, TAU, CMD, F, FS, PV

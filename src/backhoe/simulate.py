@@ -229,6 +229,19 @@ def _plane_axes(machine, q) -> np.ndarray:
     return R[:, :, :2]
 
 
+def _dump_fractions(ref) -> np.ndarray:
+    """(N,): at the samples of a ``dump = true`` segment the fraction of the payload still in the
+    bucket, falling linearly to 0 at the segment's end as in soil_along_path; NaN elsewhere."""
+    frac = np.full(ref.t.size, np.nan)
+    for idx in ref.dump_segments:
+        sel = np.flatnonzero(ref.segment == idx)
+        if sel.size:
+            t0 = ref.t[sel[0] - 1] if sel[0] > 0 else ref.t[sel[0]]
+            span = max(ref.t[sel[-1]] - t0, 1e-12)
+            frac[sel] = 1.0 - (ref.t[sel] - t0) / span
+    return frac
+
+
 def _stage_loads(ref, n) -> np.ndarray:
     """(N, 3, 2): each cycle segment's constant tip force in the digging plane [N] at every step's
     start, middle and end, the segment found as the numpy path's load_at finds it."""
@@ -469,6 +482,7 @@ def simulate(
     V_out = np.zeros((N, B))
     f_out = np.zeros((N, B, 3)) if machine.hydraulics is not None else None
     payload = np.zeros(B)
+    dump = _dump_fractions(ref) if soil_obj is not None else None
     events: list = []
     success, message = True, "ok"
     use_fast = False
@@ -524,6 +538,8 @@ def simulate(
                     density=float(np.ravel(plant.density)[j] if np.ndim(plant.density) else plant.density),
                     unit=plant.unit,
                 )  # fmt: skip
+            if soil_j is not None:
+                soil_j["dump"] = dump
             ran, Qf, QDf, QDDf, TAUf, CMDf, Ff, FSf, PVf = _fast.run_fast(
                 machine, model if model is not None else machine, ref, q[j], qd[j], controller,
                 ctrl.kp[j] if ctrl.kp.ndim == 2 else ctrl.kp,
@@ -575,6 +591,10 @@ def simulate(
             )
             if soil_obj is not None:
                 payload = np.minimum(payload, machine.bucket.heaped_capacity)
+                if np.isfinite(dump[i + 1]):  # a dump segment empties the bucket linearly
+                    if not np.isfinite(dump[i]):
+                        dumped = x0[2].copy()  # the payload as the segment starts
+                    payload = dumped * dump[i + 1]
     else:
         from scipy.integrate import solve_ivp
 
