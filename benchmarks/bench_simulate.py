@@ -479,7 +479,7 @@ def soil_mc(args, machine):
         )  # fmt: skip
         sec = time.perf_counter() - t0
         F = np.max(np.linalg.norm(r.soil_force, axis=-1), axis=1)
-        V = r.payload_volume[:, -1]
+        V = r.payload_volume.max(axis=1)  # the most the bucket held (dump segments empty it)
         full_n = int(np.sum(V >= cap * (1 - 1e-9)))
         err = np.max(np.abs(r.q_ref - r.q), axis=(1, 2))
         diff = nested.compare(r.q)
@@ -492,8 +492,8 @@ def soil_mc(args, machine):
         del r
     print(
         "\n'ms/step' = batch wall time / steps (the whole batch); 'peak |F|' = the largest soil "
-        "force on the tip over each rollout; 'payload' = the payload volume at the end; 'full' = "
-        "rollouts ending at the heaped capacity; 'max|q_ref - q|' min / median / max (computed "
+        "force on the tip over each rollout; 'payload' = the most the bucket held; 'full' = "
+        "rollouts that filled it to the heaped capacity; 'max|q_ref - q|' min / median / max (computed "
         "torque does not model the soil)."
     )
     if args.soil_dt_check:
@@ -506,7 +506,7 @@ def soil_dt_check(args, machine, cyc, presets, fast):
     names = [p.name for p in presets]
     print(
         f"\nstep check: the {len(presets)} presets on '{cyc.name}' at each dt; per preset "
-        "peak |F| [kN] / final payload [L] / max|q_ref - q| [rad]\n"
+        "peak |F| [kN] / largest payload [L] / max|q_ref - q| [rad]\n"
     )
     head = f"{'dt [ms]':>7} {'seconds':>8} " + " ".join(f"{x:>19}" for x in names)
     print(head)
@@ -519,7 +519,7 @@ def soil_dt_check(args, machine, cyc, presets, fast):
         )  # fmt: skip
         sec = time.perf_counter() - t0
         F = np.max(np.linalg.norm(r.soil_force, axis=-1), axis=1) / 1e3
-        V = r.payload_volume[:, -1] * 1e3
+        V = r.payload_volume.max(axis=1) * 1e3
         err = np.max(np.abs(r.q_ref - r.q), axis=(1, 2))
         cells = " ".join(
             f"{f'{f:.2f} / {v:.1f} / {e:.2f}':>19}" for f, v, e in zip(F, V, err, strict=True)
