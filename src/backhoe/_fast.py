@@ -326,7 +326,7 @@ def _jitted(n: int, plant_source: str, model_source: str, unit_source: str | Non
         exec(pre + unit_source.replace("def dynamics", "def dyn_unit"), ns)
     exec("import math\n" + inspect.getsource(_moment_arms).replace("_moment_arms", "arms"), ns)
     exec("import numpy as np\n" + pre + _kernel_source(n, unit_source is not None), ns)
-    jit = numba.njit(cache=False, error_model="numpy")
+    jit = numba.njit(cache=False, error_model="numpy", nogil=True)
     helpers = ("planar_points", "tip_force_torques", "terrain_height_and_slope", "fee_objective",
                "parabola_vertex", "fee_beta", "balovnev_coefficient", "cutting_force",
                "soil_on_tip")  # fmt: skip
@@ -365,7 +365,7 @@ def _arm_min(machine):
     return _arm_min_for(machine.parameter_key(), machine)
 
 
-def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k, stop_c, lo, hi, loads=None, soil=None):  # fmt: skip
+def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k, stop_c, lo, hi, loads=None, soil=None, out=None):  # fmt: skip
     """The compiled RK4 loop for one rollout.
 
     loads : (N, 3, 2) or None
@@ -375,6 +375,9 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
         P (soil_parameters), px, py (the terrain's polyline [m]), capacity [m^3], density
         [kg/m^3], unit (the machine with a unit point mass at the payload's centre of mass),
         dump (N,) (the payload's fraction left at the samples of a dump segment, NaN elsewhere).
+
+    out : tuple of arrays or None
+        (Q, QD, QDD, TAU, CMD, F, FS, PV) to fill (C-contiguous, the shapes below); default new.
 
     Returns (N run, Q, QD, QDD, TAU, CMD, F (N, 3) cylinder forces, FS (N, 2) tip force in the
     digging plane, PV (N,) payload volume).
@@ -387,8 +390,14 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
     kernel = _jitted(machine.n, plant_src, model_src, unit_src)
     hyd = machine.hydraulics
     N, n = ref.q.shape
-    Q, QD, QDD, TAU, CMD = (np.zeros((N, n)) for _ in range(5))
-    F, FS, PV = np.zeros((N, 3)), np.zeros((N, 2)), np.zeros(N)
+    if out is None:
+        out = (
+            *(np.zeros((N, n)) for _ in range(5)),
+            np.zeros((N, 3)),
+            np.zeros((N, 2)),
+            np.zeros(N),
+        )
+    Q, QD, QDD, TAU, CMD, F, FS, PV = out
     push = np.array([c.push_capacity for c in hyd.cylinders])
     pull = np.array([c.pull_capacity for c in hyd.cylinders])
     FL = np.zeros((N, 3, 2)) if loads is None else np.ascontiguousarray(loads, dtype=float)

@@ -517,7 +517,6 @@ def simulate(
             f_out[i] = f_
 
     if use_fast:
-        shortest = N
         loads_arr = _stage_loads(ref, n) if loads_active else None
         if soil_obj is not None:
             from . import _fast_soil
@@ -528,7 +527,15 @@ def simulate(
             hyd = machine.hydraulics
             r_lip = machine.a[-1] - hyd.tooth_length
             pts = terrain_obj.points
-        for j in range(B):  # the kernel runs one rollout at a time
+
+        # rollout-major outputs, so that each rollout fills one contiguous block (as (N, B, ...)
+        # views for the code below)
+        blocks = {k: np.zeros((B, N, n)) for k in out}
+        out = {k: np.swapaxes(v, 0, 1) for k, v in blocks.items()}
+        f_blocks, F_blocks, V_blocks = np.zeros((B, N, 3)), np.zeros((B, N, 3)), np.zeros((B, N))
+        f_out, F_out, V_out = np.swapaxes(f_blocks, 0, 1), np.swapaxes(F_blocks, 0, 1), V_blocks.T
+
+        def rollout(j):  # one rollout on the kernel, written into block j of the outputs
             soil_j = None
             if soil_obj is not None:
                 soil_j = dict(
@@ -536,23 +543,31 @@ def simulate(
                     px=np.ascontiguousarray(pts[:, 0]), py=np.ascontiguousarray(pts[:, 1]),
                     capacity=machine.bucket.heaped_capacity,
                     density=float(np.ravel(plant.density)[j] if np.ndim(plant.density) else plant.density),
-                    unit=plant.unit,
+                    unit=plant.unit, dump=dump,
                 )  # fmt: skip
-            if soil_j is not None:
-                soil_j["dump"] = dump
-            ran, Qf, QDf, QDDf, TAUf, CMDf, Ff, FSf, PVf = _fast.run_fast(
+            mine = (*(blocks[k][j] for k in ("q", "qd", "qdd", "tau", "cmd")), f_blocks[j],
+                    np.zeros((N, 2)), V_blocks[j])  # fmt: skip
+            ran, Qf, *_, FSf, _ = _fast.run_fast(
                 machine, model if model is not None else machine, ref, q[j], qd[j], controller,
                 ctrl.kp[j] if ctrl.kp.ndim == 2 else ctrl.kp,
                 ctrl.kd[j] if ctrl.kd.ndim == 2 else ctrl.kd, force_limits, end_stops,
                 plant.stop_k, plant.stop_c, plant.lo, plant.hi, loads=loads_arr, soil=soil_j,
+                out=mine,
             )  # fmt: skip
-            out["q"][:, j], out["qd"][:, j], out["qdd"][:, j] = Qf, QDf, QDDf
-            out["tau"][:, j], out["cmd"][:, j] = TAUf, CMDf
-            f_out[:, j] = Ff
             if loads_arr is not None or soil_j is not None:  # the tip force in the base frame
-                F_out[:, j] = np.einsum("nij,nj->ni", _plane_axes(machine, Qf), FSf)
-            V_out[:, j] = PVf
-            shortest = min(shortest, ran)
+                F_blocks[j] = np.einsum("nij,nj->ni", _plane_axes(machine, Qf), FSf)
+            return ran
+
+        # rollout 0 first (it compiles the kernel on a first call), then the rest on one thread
+        # per core: the compiled kernel releases the GIL, and the rollouts are independent
+        ran = [rollout(0)]
+        if B > 1:
+            import os
+            from concurrent.futures import ThreadPoolExecutor
+
+            with ThreadPoolExecutor(max_workers=min(B - 1, os.cpu_count() or 1)) as pool:
+                ran += list(pool.map(rollout, range(1, B)))
+        shortest = min(ran)
         if shortest < N:
             success, message = False, f"the state became non-finite at t = {t_grid[shortest]:.4f} s"
             N = shortest
