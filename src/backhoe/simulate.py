@@ -322,9 +322,9 @@ def simulate(
     fast : bool or None
         Use the compiled kernel (numba, ``pip install backhoe[fast]``) for rk4 with
         ``hold=True``, a named computed-torque or PD-gravity controller and no noise, with or
-        without soil (any model) or cycle loads (batches run rollout by rollout): the same
-        numbers (to ~1e-12 rad; with McKyes soil to the sensitivity of the cut's on/off
-        switching, ~1e-8 rad), hundreds to thousands of times faster. None uses it when those
+        without soil (any model) or cycle loads (a batch's rollouts on one thread per core):
+        the same numbers (to ~1e-12 rad; with McKyes soil to the sensitivity of the cut's
+        on/off switching, ~1e-8 rad), hundreds to thousands of times faster. None uses it when those
         conditions hold and numba is installed; False never; True requires it.
     cycle_loads : bool
         Apply each cycle segment's constant resistive force (`load` in the cycle file) when no soil
