@@ -741,3 +741,17 @@ def test_compiled_kernel_soil_batch_equals_single_runs(mini):
         np.testing.assert_allclose(batch.payload_volume[j], one.payload_volume, atol=1e-12)
     peak = np.abs(batch.soil_force).max(axis=(1, 2))
     assert np.ptp(peak) > 0.1 * peak.max()  # the soils differ
+
+
+def test_compiled_kernel_equals_numpy_path_on_a_terrain_profile(mini):
+    """A polyline ground (flat left of x = 1 m, then two slopes under the tip's path, x 0.8 to
+    2.1 m): the kernel's terrain lookup and slope against Terrain.height_and_slope."""
+    pytest.importorskip("numba")
+    kw = dict(dt=1e-2, soil="loam", soil_model="balovnev",
+              terrain="profile:1.0,-0.45,2.0,-0.6,2.6,-0.75,3.5,-0.65")  # fmt: skip
+    a = backhoe.simulate(mini, "work-cycle", fast=False, **kw)
+    b = backhoe.simulate(mini, "work-cycle", fast=True, **kw)
+    assert np.abs(a.soil_force).max() > 1e4  # it digs
+    np.testing.assert_allclose(b.q, a.q, atol=1e-7)
+    np.testing.assert_allclose(b.soil_force, a.soil_force, atol=1e-6 * np.abs(a.soil_force).max())
+    np.testing.assert_allclose(b.payload_volume, a.payload_volume, atol=1e-9)
