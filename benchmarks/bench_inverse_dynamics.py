@@ -36,6 +36,7 @@ import backhoe
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import reference_models as rm  # noqa: E402
+from machine_info import cpu_model, usable_cpus  # noqa: E402
 
 
 def best_time(fn, repeats: int) -> float:
@@ -45,23 +46,6 @@ def best_time(fn, repeats: int) -> float:
         fn()
         best = min(best, time.perf_counter() - t0)
     return best
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
-def usable_cpus() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
 
 
 def main(argv=None) -> int:

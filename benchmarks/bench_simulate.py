@@ -44,7 +44,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
 import platform
 import sys
 import time
@@ -62,26 +61,10 @@ from backhoe.trajectory import Cycle, load_cycle
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import reference_models as rm  # noqa: E402
+from machine_info import cpu_model, usable_cpus  # noqa: E402
 
 KP, KD = 100.0, 20.0  # backhoe's computed-torque defaults (backhoe.control)
 LIMIT_TOL = 1e-6  # N m: |tau - tau_command| above this counts as a force limit acting
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
-def nproc() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
 
 
 def best_of(fn, repeats: int, cheap: float = 1.0):
@@ -586,7 +569,7 @@ def main(argv=None) -> int:
     machine = backhoe.load_machine(args.machine)
     dt = args.dt
     print("machine info")
-    print(f"  cpu:      {cpu_model()} ({nproc()} usable CPUs)")
+    print(f"  cpu:      {cpu_model()} ({usable_cpus()} usable CPUs)")
     print(f"  platform: {platform.platform()}")
     print(
         f"  python {platform.python_version()}, numpy {np.__version__}, numba {numba.__version__}, "

@@ -8,11 +8,11 @@ after one warm-up run (which compiles). Run by hand: it is not a test and assert
 from __future__ import annotations
 
 import argparse
-import os
 import platform
 import time
 
 import numpy as np
+from machine_info import cpu_model, usable_cpus
 
 import backhoe
 
@@ -41,7 +41,7 @@ def main() -> None:
     args = ap.parse_args()
     import numba
 
-    print(f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, Python "
+    print(f"{cpu_model()}, {usable_cpus()} usable CPUs, Python "
           f"{platform.python_version()}, NumPy {np.__version__}, numba {numba.__version__}")  # fmt: skip
     print(f"dt = {args.dt} s, best of {args.repeat} after a warm-up run\n")
     print("| run | steps | first call [s] | wall time [ms] | us/step | x real time |")
