@@ -327,7 +327,7 @@ def _jitted(n: int, plant_source: str, model_source: str, unit_source: str | Non
     exec("import math\n" + inspect.getsource(_moment_arms).replace("_moment_arms", "arms"), ns)
     exec("import numpy as np\n" + pre + _kernel_source(n, unit_source is not None), ns)
     jit = numba.njit(cache=False, error_model="numpy", nogil=True)
-    helpers = ("planar_points", "tip_force_torques", "terrain_height_and_slope", "fee_objective",
+    helpers = ("planar_points", "generalised_force", "tip_force_torques", "terrain_height_and_slope", "fee_objective",
                "parabola_vertex", "fee_beta", "balovnev_coefficient", "cutting_force",
                "soil_on_tip")  # fmt: skip
     for name in helpers:  # compiled here so that they resolve each other as compiled functions

@@ -193,12 +193,18 @@ def planar_points(qa, qb, qc, a0, a1, a2):
     return x1, y1, x2, y2, x2 + a2 * math.cos(c3), y2 + a2 * math.sin(c3)
 
 
-def tip_force_torques(qa, qb, qc, a0, a1, a2, fx, fy):
-    """The generalised force [N m] on boom, arm and bucket of a force (fx, fy) [N] on the tip,
-    in the digging plane: (z x (tip - joint)) . F (it has no moment about a swing axis, which
-    lies in that plane)."""
-    x1, y1, x2, y2, tx, ty = planar_points(qa, qb, qc, a0, a1, a2)
+def generalised_force(x1, y1, x2, y2, tx, ty, fx, fy):
+    """The generalised force [N m] on boom, arm and bucket of a force (fx, fy) [N] on the tip
+    (tx, ty), with the arm pin at (x1, y1) and the bucket pivot at (x2, y2), all in the digging
+    plane: (z x (tip - joint)) . F (it has no moment about a swing axis, which lies in that
+    plane)."""
     return tx * fy - ty * fx, (tx - x1) * fy - (ty - y1) * fx, (tx - x2) * fy - (ty - y2) * fx
+
+
+def tip_force_torques(qa, qb, qc, a0, a1, a2, fx, fy):
+    """generalised_force at DH angles (qa, qb, qc) (offsets added)."""
+    x1, y1, x2, y2, tx, ty = planar_points(qa, qb, qc, a0, a1, a2)
+    return generalised_force(x1, y1, x2, y2, tx, ty, fx, fy)
 
 
 def soil_on_tip(qa, qb, qc, va, vb, vc, payload, a0, a1, a2, P, px, py, warm):
@@ -231,9 +237,6 @@ def soil_on_tip(qa, qb, qc, va, vb, vc, payload, a0, a1, a2, P, px, py, warm):
     q = P[_GAMMA] * payload / (P[_WIDTH] * P[_RLIP])
     H, V, beta = cutting_force(P, depth, rake, q, warm)
     fx, fy = -H * mx + V * nx, -H * my + V * ny
-    # generalised force of a tip force: z x (tip - joint) . F per joint
-    g0 = tx * fy - ty * fx
-    g1 = (tx - x1) * fy - (ty - y1) * fx
-    g2 = (tx - x2) * fy - (ty - y2) * fx
+    g0, g1, g2 = generalised_force(x1, y1, x2, y2, tx, ty, fx, fy)
     rate = P[_WIDTH] * depth * v_cut
     return g0, g1, g2, fx, fy, rate, beta

@@ -138,6 +138,12 @@ class _Plant:
             self.density = soil.gamma / 9.80665 if hasattr(soil, "gamma") else 0.0
             self.capacity = machine.bucket.heaped_capacity
 
+    @functools.cached_property
+    def unit_model(self):
+        """The compiled M, C, G of a unit point mass at the payload's centre of mass; built on
+        first use (the compiled kernel never needs it)."""
+        return lagrange.compiled_model(self.unit)
+
     def actuator(self, q, tau_cmd):
         """(applied torque, cylinder forces or None) after the relief-pressure force limits."""
         if self.hyd is None:
@@ -175,9 +181,8 @@ class _Plant:
             ext = ext - dyn._load_torque(self.m, q, F, self.conv)
             mass = self.density * payload
             if np.any(mass > 0):  # the payload: a point mass, M and C qd + G per kilogram
-                unit = lagrange.compiled_model(self.unit)
-                M = M + mass[:, None, None] * unit.mass(th)
-                bias = bias + mass[:, None] * unit.tau(th, qd, np.zeros_like(q), self.g)
+                M = M + mass[:, None, None] * self.unit_model.mass(th)
+                bias = bias + mass[:, None] * self.unit_model.tau(th, qd, np.zeros_like(q), self.g)
             rate = np.where(payload >= self.capacity, 0.0, rate)
         qdd = np.linalg.solve(M, (ext - bias)[..., None])[..., 0]
         return qdd, F, rate
@@ -242,7 +247,7 @@ def _dump_fractions(ref) -> np.ndarray:
     return frac
 
 
-def _stage_loads(ref, n) -> np.ndarray:
+def _stage_loads(ref) -> np.ndarray:
     """(N, 3, 2): each cycle segment's constant tip force in the digging plane [N] at every step's
     start, middle and end, the segment found as the numpy path's load_at finds it."""
     t = ref.t
@@ -517,7 +522,7 @@ def simulate(
             f_out[i] = f_
 
     if use_fast:
-        loads_arr = _stage_loads(ref, n) if loads_active else None
+        loads_arr = _stage_loads(ref) if loads_active else None
         if soil_obj is not None:
             from . import _fast_soil
             from .soil.interaction import MIN_RAKE, soil_state

@@ -262,6 +262,10 @@ def load_cycle(name_or_path) -> Cycle:
         return name_or_path
     if isinstance(name_or_path, str) and name_or_path in cycle_names():
         return _builtin_cycle(name_or_path)  # package data: read once
+    return _read_cycle(name_or_path)
+
+
+def _read_cycle(name_or_path) -> Cycle:
     data, source = read_toml(
         name_or_path, preset_folder("cycles"), kind="cycle", builtin="built-in cycle",
         label="cycle", error=InputError,
@@ -271,11 +275,7 @@ def load_cycle(name_or_path) -> Cycle:
 
 @functools.lru_cache(maxsize=32)
 def _builtin_cycle(name: str) -> Cycle:
-    data, source = read_toml(
-        name, preset_folder("cycles"), kind="cycle", builtin="built-in cycle", label="cycle",
-        error=InputError,
-    )  # fmt: skip
-    cycle = cycle_from_dict(data, source)
+    cycle = _read_cycle(name)
     cycle.start.flags.writeable = False  # shared by every caller
     return cycle
 
