@@ -55,9 +55,9 @@ import numpy as np
 import pinocchio as pin
 
 import backhoe
+from backhoe.cycles.spec import Cycle, load_cycle
 from backhoe.hydraulics.geometry import cylinder_kinematics
 from backhoe.soil import load_soil, soil_names
-from backhoe.trajectory import Cycle, load_cycle
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import reference_models as rm  # noqa: E402

@@ -56,7 +56,7 @@ assembly = "left"
 def preset_text(name="mini-backhoe"):
     from importlib import resources
 
-    return (resources.files("backhoe") / "presets" / f"{name}.toml").read_text()
+    return (resources.files("backhoe.model") / "presets" / f"{name}.toml").read_text()
 
 
 def synthetic_hydraulic_machine(name="mini-backhoe"):

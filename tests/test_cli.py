@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from backhoe.cli import main
+from backhoe.cli.main import main
 
 
 def run(capsys, *argv):
@@ -118,7 +118,7 @@ def test_errors_exit_2_in_one_line(capsys, argv, match):
 def test_bad_machine_file_through_the_console_script(tmp_path):
     bad = tmp_path / "m.toml"
     bad.write_text(
-        (__import__("importlib").resources.files("backhoe") / "presets" / "mini-backhoe.toml")
+        (__import__("importlib").resources.files("backhoe.model") / "presets" / "mini-backhoe.toml")
         .read_text()
         .replace("mass = 51.664", "mass = -51.664")
     )

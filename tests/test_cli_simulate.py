@@ -13,8 +13,8 @@ import sys
 import numpy as np
 import pytest
 
-from backhoe.cli import _Parser
-from backhoe.cli_simulate import add_simulate_parser, cmd_simulate
+from backhoe.cli.main import _Parser
+from backhoe.cli.simulate import add_simulate_parser, cmd_simulate
 from backhoe.errors import BackhoeError
 
 PNG = b"\x89PNG\r\n\x1a\n"

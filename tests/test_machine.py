@@ -12,7 +12,7 @@ from backhoe import MachineFileError
 
 
 def preset_dict(name="mini-backhoe"):
-    text = (resources.files("backhoe") / "presets" / f"{name}.toml").read_text()
+    text = (resources.files("backhoe.model") / "presets" / f"{name}.toml").read_text()
     return tomllib.loads(text)
 
 

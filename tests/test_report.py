@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 import backhoe
-from backhoe.cycle import analyze_cycle
-from backhoe.plot import write_figures
-from backhoe.report import result_json, summary_table, write_csv
-from backhoe.trajectory import Trajectory, sample_cycle
+from backhoe.cycles.analysis import analyze_cycle
+from backhoe.cycles.sampling import Trajectory, sample_cycle
+from backhoe.report.cycle import result_json, summary_table, write_csv
+from backhoe.report.cycle_figures import write_figures
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

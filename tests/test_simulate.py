@@ -31,9 +31,9 @@ import pytest
 import reference_models as rm
 
 import backhoe
+from backhoe.cycles.spec import cycle_from_dict, load_cycle
 from backhoe.hydraulics.geometry import cylinder_kinematics
-from backhoe.simulate import end_stop_stiffness
-from backhoe.trajectory import cycle_from_dict, load_cycle
+from backhoe.sim.simulate import end_stop_stiffness
 
 # --------------------------------------------------------------------------------------------
 # helpers

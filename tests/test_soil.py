@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from backhoe import InputError, ResistiveForce
-from backhoe.cycle import analyze_cycle
+from backhoe.cycles.analysis import analyze_cycle
 from backhoe.soil import (
     BucketGeometry,
     ConstantResistance,
@@ -330,7 +330,7 @@ def test_presets_are_domain_values():
 def test_every_preset_value_has_a_source():
     for name in soil_names():
         data = tomllib.loads(
-            (resources.files("backhoe") / "presets" / "soils" / f"{name}.toml").read_text()
+            (resources.files("backhoe.model") / "presets" / "soils" / f"{name}.toml").read_text()
         )
         fields = {"unit_weight_N_m3", "cohesion_Pa", "adhesion_Pa", "phi_deg", "delta_deg"}
         assert fields <= set(data["sources"]), name
@@ -439,7 +439,7 @@ def assert_same_result(batch, one, index):
 def test_stacked_presets_equal_a_loop_of_scalar_calls(model, mini, rng):
     soils = presets(with_blow_count=model == "zelenin")
     B = len(soils)
-    bucket = mini.bucket.geometry
+    bucket = BucketGeometry.of(mini.bucket)
     extra = {"bucket": bucket} if model == "balovnev" else {}
     # per-soil depth, rake and surcharge, one of them above ground (zero force)
     d = rng.uniform(0.02, 0.5, B)

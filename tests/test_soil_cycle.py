@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import backhoe
-from backhoe.cli import main
-from backhoe.cycle import analyze_cycle
+from backhoe.cli.main import main
+from backhoe.cycles.analysis import analyze_cycle
 from backhoe.soil import load_soil
 from backhoe.soil.interaction import MIN_RAKE, Terrain, parse_terrain
 

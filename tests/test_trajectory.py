@@ -10,8 +10,9 @@ import pytest
 from scipy.integrate import trapezoid
 
 import backhoe
-from backhoe.cycle import analyze_cycle
-from backhoe.trajectory import cycle_from_dict, profile, trapezoid_timing
+from backhoe.cycles.analysis import analyze_cycle
+from backhoe.cycles.sampling import profile, trapezoid_timing
+from backhoe.cycles.spec import cycle_from_dict
 
 CYCLES = [
     ("mini-backhoe", "paper-dig"),

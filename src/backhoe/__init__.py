@@ -4,24 +4,25 @@ Flat public namespace; see each module for details:
 machine (machine files and presets), kinematics, dynamics, loads.
 """
 
-from .cycle import CycleResult, Peak, analyze_cycle
-from .dynamics import *  # noqa: F403
-from .dynamics import __all__ as _dyn_all
-from .errors import BackhoeError, InputError, MachineFileError
-from .hydraulics.api import *  # noqa: F403
-from .hydraulics.api import __all__ as _hyd_all
-from .hydraulics.ratings import (
+from backhoe.cycles import Cycle, Trajectory, cycle_names, load_cycle, sample_cycle
+from backhoe.cycles.analysis import CycleResult, Peak, analyze_cycle
+from backhoe.dynamics import *  # noqa: F403
+from backhoe.dynamics import __all__ as _dyn_all
+from backhoe.errors import BackhoeError, InputError, MachineFileError
+from backhoe.hydraulics.api import *  # noqa: F403
+from backhoe.hydraulics.api import __all__ as _hyd_all
+from backhoe.hydraulics.ratings import (
     DiggingForce,
     digging_force,
     max_digging_force,
     positioned_digging_force,
 )
-from .kinematics import *  # noqa: F403
-from .kinematics import __all__ as _kin_all
-from .loads import ResistiveForce
-from .machine import Machine, OperatingPoint, load_machine, machine_from_dict, preset_names
-from .simulate import SimulationResult, simulate
-from .trajectory import Cycle, Trajectory, cycle_names, load_cycle, sample_cycle
+from backhoe.kinematics import *  # noqa: F403
+from backhoe.kinematics import __all__ as _kin_all
+from backhoe.machines import load_machine, machine_from_dict, preset_names
+from backhoe.model.loads import ResistiveForce
+from backhoe.model.machine import Machine, OperatingPoint
+from backhoe.sim.simulate import SimulationResult, simulate
 
 __version__ = "0.1.0"
 

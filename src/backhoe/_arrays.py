@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from .errors import InputError
+from backhoe.errors import InputError
 
 
 def as_batch(name: str, value, n: int) -> tuple[np.ndarray, bool]:

@@ -15,14 +15,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._arrays import as_batch, broadcast_rows, same_length
-from ..errors import InputError
-from ..kinematics import _frames, _jacobian, _planar_start, com_positions
-from ..loads import ResistiveForce
-from ..machine import Machine
-from . import lagrange, paper
-from .conventions import Conventions, get_conventions
-from .newton_euler import rnea
+from backhoe._arrays import as_batch, broadcast_rows, same_length
+from backhoe.dynamics import lagrange, paper
+from backhoe.dynamics.conventions import Conventions, get_conventions
+from backhoe.dynamics.newton_euler import rnea
+from backhoe.errors import InputError
+from backhoe.kinematics.chain import frames, jacobian_from_frames, planar_start
+from backhoe.kinematics.forward import com_positions
+from backhoe.model.loads import ResistiveForce
+from backhoe.model.machine import Machine
 
 __all__ = [
     "METHODS",
@@ -132,7 +133,7 @@ def _load_torque(machine, q, load, conv: Conventions) -> np.ndarray:
         return np.zeros((N, n))
     if isinstance(load, ResistiveForce):
         form = load.form or conv.load_form
-        k = _planar_start(machine)
+        k = planar_start(machine)
         if form == "paper":
             th = _theta(machine, q)
             theta_cum = np.cumsum(th[:, k:], axis=1)
@@ -146,10 +147,10 @@ def _load_torque(machine, q, load, conv: Conventions) -> np.ndarray:
                 tau[:, k + r] = a[r] * (ft * np.sin(ang) - fn * np.cos(ang))
             tau[:, k + 2] = a[2] * (-ft * np.sin(lam) + fn * np.cos(lam))
             return tau
-        T = _frames(machine, q)
+        T = frames(machine, q)
         plane = T[:, k, :3, :2]  # x and y axes of the digging plane in the base frame
         force = plane @ load.soil_force_in_plane(conv.normal_sign)
-        J = _jacobian(T)[:, :3, :]
+        J = jacobian_from_frames(T)[:, :3, :]
         return -np.einsum("nki,nk->ni", J, force)
     try:
         arr = np.asarray(load, dtype=float)
@@ -164,7 +165,7 @@ def _load_torque(machine, q, load, conv: Conventions) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise InputError("`load` must be finite")
     arr = np.broadcast_to(arr, (N, 3))
-    J = _jacobian(_frames(machine, q))[:, :3, :]
+    J = jacobian_from_frames(frames(machine, q))[:, :3, :]
     return -np.einsum("nki,nk->ni", J, arr)
 
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..errors import InputError
+from backhoe.errors import InputError
 
 __all__ = ["Conventions", "CONVENTIONS", "get_conventions"]
 

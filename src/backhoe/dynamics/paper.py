@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError
+from backhoe.errors import InputError
 
 __all__ = [
     "PaperParameters",

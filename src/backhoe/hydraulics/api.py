@@ -17,10 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._arrays import as_batch, broadcast_rows, same_length
-from ..dynamics.api import _batches
-from ..errors import InputError
-from .geometry import cylinder_kinematics, thetas_from_lengths
+from backhoe._arrays import as_batch, broadcast_rows, same_length
+from backhoe.dynamics.api import _batches
+from backhoe.errors import InputError
+from backhoe.hydraulics.geometry import cylinder_kinematics, thetas_from_lengths
 
 __all__ = [
     "cylinder_lengths",

@@ -6,9 +6,9 @@ import dataclasses
 
 import numpy as np
 
-from ..errors import MachineFileError
-from .geometry import cylinder_kinematics
-from .model import CYLINDER_NAMES, Cylinder, FourBar, Hydraulics, HydraulicsSpec
+from backhoe.errors import MachineFileError
+from backhoe.hydraulics.geometry import cylinder_kinematics
+from backhoe.model.hydraulics import CYLINDER_NAMES, Cylinder, FourBar, Hydraulics, HydraulicsSpec
 
 __all__ = ["attach_hydraulics"]
 

@@ -38,8 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._arrays import as_batch
-from .geometry import _cross, _moving_point, _planar_theta, _rot, four_bar_joint
+from backhoe._arrays import as_batch
+from backhoe.hydraulics.geometry import _cross, _moving_point, _planar_theta, _rot, four_bar_joint
 
 __all__ = [
     "eq23_boom_rate",

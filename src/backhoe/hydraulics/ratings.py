@@ -31,10 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from ..dynamics.api import _batches
-from ..errors import InputError
-from ..kinematics import _frames
-from .api import _kin
+from backhoe.dynamics.api import _batches
+from backhoe.errors import InputError
+from backhoe.hydraulics.api import _kin
+from backhoe.kinematics.chain import frames
 
 __all__ = [
     "DiggingForce",
@@ -123,7 +123,7 @@ def _ratings(machine, q, kind, standard):
     hyd = machine.require_hydraulics()
     k = machine.n - 3
     _, ds, _ = _kin(machine, q)
-    T = _frames(machine, q)
+    T = frames(machine, q)
     plane_inv = np.linalg.inv(T[:, k])
 
     # planar positions of the boom, arm and bucket pivots and of the bucket link's direction

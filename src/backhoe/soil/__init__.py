@@ -4,7 +4,7 @@ See docs/soil.md for the formulas, their sources and the sign conventions. ``sta
 batches several soils into one Soil of arrays, evaluated by one ``soil_force`` call.
 """
 
-from .models import (
+from backhoe.soil.models import (
     MODELS,
     BucketGeometry,
     ConstantResistance,
@@ -15,7 +15,7 @@ from .models import (
     soil_force,
     stack_soils,
 )
-from .presets import load_soil, soil_from_dict, soil_names
+from backhoe.soil.presets import load_soil, soil_from_dict, soil_names
 
 __all__ = [
     "MODELS",

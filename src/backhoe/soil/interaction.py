@@ -29,9 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
-from ..kinematics import _frames
-from .models import soil_force
+from backhoe.errors import InputError
+from backhoe.kinematics.chain import frames
+from backhoe.soil.models import BucketGeometry, soil_force
 
 __all__ = ["Terrain", "parse_terrain", "SoilAlongPath", "soil_along_path", "soil_state"]
 
@@ -121,7 +121,7 @@ def _contact_geometry(machine, q, qd, terrain):
     docstring); q, qd (N, n)."""
     bucket = machine.require_bucket()
     k = machine.n - 3
-    T = _frames(machine, q)
+    T = frames(machine, q)
     inv = np.linalg.inv(T[:, k])
     tip = np.einsum("nij,nj->ni", inv, T[:, -1, :, 3])[:, :2]
     pivot = np.einsum("nij,nj->ni", inv, T[:, -2, :, 3])[:, :2]
@@ -164,7 +164,7 @@ def soil_state(machine, q, qd, soil, model: str, terrain, payload_volume):
     surcharge = weight * np.asarray(payload_volume, dtype=float) / (bucket.width * r_lip)
     res = soil_force(
         model, soil, np.where(g["cutting"], g["depth"], 0.0), bucket.width, g["rake_ok"],
-        surcharge=surcharge, bucket=bucket.geometry if model in ("balovnev", "zelenin") else None,
+        surcharge=surcharge, bucket=BucketGeometry.of(bucket) if model in ("balovnev", "zelenin") else None,
     )  # fmt: skip
     H = np.where(g["cutting"], res.horizontal, 0.0)
     V = np.where(g["cutting"], res.vertical, 0.0)
@@ -229,7 +229,7 @@ def soil_along_path(
     payload_mass = (gamma / G0) * payload if gamma is not None else np.zeros(N)
     res = soil_force(
         model, soil, np.where(cutting, depth, 0.0), bucket.width, rake_ok,
-        surcharge=surcharge, bucket=bucket.geometry if model in ("balovnev", "zelenin") else None,
+        surcharge=surcharge, bucket=BucketGeometry.of(bucket) if model in ("balovnev", "zelenin") else None,
     )  # fmt: skip
     H = np.where(cutting, res.horizontal, 0.0)
     V = np.where(cutting, res.vertical, 0.0)

@@ -35,8 +35,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import InputError
-from ..loads import ResistiveForce
+from backhoe.errors import InputError
+from backhoe.model.loads import ResistiveForce
 
 __all__ = [
     "MODELS",
@@ -339,6 +339,18 @@ class BucketGeometry:
     edge_thickness: float
     edge_angle: float
     zelenin_coefficient: float | None = None
+
+    @classmethod
+    def of(cls, bucket) -> BucketGeometry:
+        """The soil-model view of a machine's :class:`~backhoe.model.machine.Bucket`."""
+        return cls(
+            width=bucket.width,
+            side_plate_length=bucket.side_plate_length,
+            side_plate_thickness=bucket.side_plate_thickness,
+            edge_thickness=bucket.edge_thickness,
+            edge_angle=bucket.edge_angle,
+            zelenin_coefficient=bucket.zelenin_coefficient,
+        )
 
     def __post_init__(self):
         for n in ("width", "side_plate_length", "side_plate_thickness", "edge_thickness"):

@@ -3,7 +3,7 @@
 A soil file names its quantities with their units (``unit_weight_N_m3``, ``cohesion_Pa``,
 ``adhesion_Pa``) and its angles in degrees (``phi_deg``, ``delta_deg``); they are converted to
 SI on load. An optional ``[sources]`` table gives the source of each value. The built-in
-presets live in ``backhoe/presets/soils/*.toml``.
+presets live in ``backhoe/model/presets/soils/*.toml``.
 """
 
 from __future__ import annotations
@@ -12,21 +12,20 @@ import math
 from pathlib import Path
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError
 
-from .._files import names_in, preset_folder, read_toml
-from ..errors import InputError, validation_message
-from .models import Soil
+from backhoe.errors import InputError, validation_message
+from backhoe.model.base import StrictModel
+from backhoe.model.files import names_in, preset_folder, read_toml
+from backhoe.soil.models import Soil
 
 __all__ = ["load_soil", "soil_from_dict", "soil_names", "SoilSpec"]
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 
-class SoilSpec(BaseModel):
+class SoilSpec(StrictModel):
     """The fields of a soil file (units in the names; angles in degrees)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     name: str
     description: str = ""

@@ -18,28 +18,25 @@ from dataclasses import dataclass
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
+
+from backhoe.model.base import Finite, StrictModel
 
 __all__ = ["Cylinder", "FourBar", "Hydraulics", "HydraulicsSpec", "CYLINDER_NAMES", "BODIES"]
 
 CYLINDER_NAMES = ("boom", "arm", "bucket")
 BODIES = ("base", "boom", "arm", "bucket")
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 Point = Annotated[list[Finite], Field(min_length=2, max_length=2)]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class PinSpec(_Strict):
+class PinSpec(StrictModel):
     body: Literal["base", "boom", "arm", "bucket", "linkage"]
     point: Point | None = Field(None, description="[m] in the body's DH frame; none for 'linkage'")
 
 
-class CylinderSpec(_Strict):
+class CylinderSpec(StrictModel):
     count: Annotated[int, Field(ge=1)] = Field(description="cylinders side by side in the circuit")
     cap_end: PinSpec
     rod_end: PinSpec
@@ -50,7 +47,7 @@ class CylinderSpec(_Strict):
     relief_pressure_mpa: Positive = Field(description="circuit relief pressure [MPa]")
 
 
-class FourBarSpec(_Strict):
+class FourBarSpec(StrictModel):
     """The bucket linkage: side link (on the arm) and connecting link (to the bucket).
 
     The bucket cylinder's rod end is the joint K of the two links. ``assembly`` is the side of
@@ -65,7 +62,7 @@ class FourBarSpec(_Strict):
     assembly: Literal["left", "right"]
 
 
-class HydraulicsSpec(_Strict):
+class HydraulicsSpec(StrictModel):
     boom: CylinderSpec
     arm: CylinderSpec
     bucket: CylinderSpec

@@ -20,7 +20,7 @@ import numpy as np
 import sympy as sp
 from sympy.printing.pycode import pycode
 
-from .dynamics import lagrange
+from backhoe.dynamics import lagrange
 
 try:  # optional speed-up
     import numba
@@ -315,7 +315,7 @@ def _jitted(n: int, plant_source: str, model_source: str, unit_source: str | Non
     payload's (`unit_source`, a unit point mass in the bucket) it is the soil kernel."""
     import inspect
 
-    from . import _fast_soil
+    from backhoe.sim.kernel import soil as _fast_soil
 
     ns: dict = {}
     pre = "from math import cos, sin, sqrt, tanh, isfinite\n"
@@ -348,7 +348,7 @@ def _jitted(n: int, plant_source: str, model_source: str, unit_source: str | Non
 
 @functools.lru_cache(maxsize=16)
 def _arm_min_for(key, machine):
-    from .hydraulics.api import cylinder_jacobian, joint_limits
+    from backhoe.hydraulics.api import cylinder_jacobian, joint_limits
 
     lim = joint_limits(machine)
     k = machine.n - 3
@@ -382,7 +382,7 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
     Returns (N run, Q, QD, QDD, TAU, CMD, F (N, 3) cylinder forces, FS (N, 2) tip force in the
     digging plane, PV (N,) payload volume).
     """
-    from . import _fast_soil
+    from backhoe.sim.kernel import soil as _fast_soil
 
     plant_src = _dynamics_source(machine)
     model_src = plant_src if model is machine else _dynamics_source(model)

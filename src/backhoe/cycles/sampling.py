@@ -1,4 +1,4 @@
-"""Trajectories and work cycles: time-major arrays q (N, n), qd, qdd sampled at t (N,).
+"""Sampling a cycle into trajectories: time-major arrays q (N, n), qd, qdd sampled at t (N,).
 
 A cycle is a start pose and a list of segments, each of which begins where the previous one
 ended, at rest, and ends at rest:
@@ -23,32 +23,18 @@ rate limit and an acceleration limit).
 
 from __future__ import annotations
 
-import functools
 import math
-from dataclasses import dataclass, field
-from typing import Annotated, Literal
+from dataclasses import dataclass
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ._files import names_in, preset_folder, read_toml
-from .errors import InputError, validation_message
-from .kinematics import _frames, inverse_kinematics
-from .loads import ResistiveForce
+from backhoe.cycles.spec import PROFILES, Segment, load_cycle
+from backhoe.errors import InputError
+from backhoe.kinematics.chain import frames
+from backhoe.kinematics.inverse import inverse_kinematics
+from backhoe.model.loads import ResistiveForce
 
-__all__ = [
-    "profile",
-    "PROFILES",
-    "Trajectory",
-    "Cycle",
-    "Segment",
-    "load_cycle",
-    "cycle_from_dict",
-    "cycle_names",
-    "sample_cycle",
-]
-
-PROFILES = ("cubic", "quintic", "trapezoid")
+__all__ = ["profile", "trapezoid_timing", "Trajectory", "sample_cycle"]
 
 
 def profile(kind: str, tau, accel_fraction: float = 0.25):
@@ -130,159 +116,6 @@ class Trajectory:
     dump_segments: tuple = ()
 
 
-# --- cycle files ---------------------------------------------------------------------------
-
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-PositiveF = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class LoadSpec(_Strict):
-    force: Annotated[float, Field(ge=0, allow_inf_nan=False)]
-    digging_angle_deg: Finite
-    split_angle_deg: Finite
-
-
-class Segment(_Strict):
-    """One segment of a cycle (see the module docstring). Angles in degrees, lengths in m."""
-
-    name: str
-    kind: Literal["joint", "cylinder", "cartesian"]
-    profile: Literal["cubic", "quintic", "trapezoid"] = "quintic"
-    accel_fraction: Annotated[float, Field(gt=0, le=0.5)] = 0.25
-    duration: PositiveF | list[PositiveF] | None = Field(
-        None, description="[s]; per joint for 'joint' segments; omit to use the rate limits"
-    )
-    # joint segments
-    target_deg: list[Finite] | None = None
-    rate_limit_deg_s: PositiveF | None = None
-    accel_limit_deg_s2: PositiveF | None = None
-    # cylinder segments
-    target_length: list[PositiveF] | None = Field(None, description="(boom, arm, bucket) [m]")
-    rate_limit_m_s: PositiveF | None = None
-    accel_limit_m_s2: PositiveF | None = None
-    # cartesian segments (in the digging plane, m)
-    path: Literal["line", "arc"] | None = None
-    target_tip: list[Finite] | None = Field(None, description="end of the path (x, y) [m]")
-    arc_center: list[Finite] | None = None
-    bucket_angle_deg: Finite | None = Field(None, description="bucket link angle at the end [deg]")
-    branch: Literal["elbow-up", "elbow-down"] = "elbow-up"
-    load: LoadSpec | None = None
-    dump: bool = Field(False, description="the bucket's payload is emptied over this segment")
-
-    @model_validator(mode="after")
-    def _fields_for_kind(self):
-        need = {
-            "joint": ["target_deg"],
-            "cylinder": ["target_length"],
-            "cartesian": ["path", "target_tip", "bucket_angle_deg"],
-        }[self.kind]
-        for f in need:
-            if getattr(self, f) is None:
-                raise ValueError(f"segment '{self.name}' ({self.kind}) needs `{f}`")
-        if self.kind == "cartesian" and self.path == "arc" and self.arc_center is None:
-            raise ValueError(f"segment '{self.name}': an arc needs `arc_center`")
-        lim_fields = (
-            "rate_limit_deg_s",
-            "accel_limit_deg_s2",
-            "rate_limit_m_s",
-            "accel_limit_m_s2",
-        )
-        if self.duration is not None and any(getattr(self, f) is not None for f in lim_fields):
-            raise ValueError(
-                f"segment '{self.name}': give either `duration` or rate and acceleration limits, not both"
-            )
-        if self.duration is None:
-            limits = {
-                "joint": ("rate_limit_deg_s", "accel_limit_deg_s2"),
-                "cylinder": ("rate_limit_m_s", "accel_limit_m_s2"),
-                "cartesian": (None, None),
-            }[self.kind]
-            if limits[0] is None or any(getattr(self, x) is None for x in limits):
-                raise ValueError(
-                    f"segment '{self.name}' needs `duration` [s]"
-                    + (f" or `{limits[0]}` and `{limits[1]}`" if limits[0] else "")
-                )
-            if self.profile != "trapezoid":
-                raise ValueError(
-                    f"segment '{self.name}': rate and acceleration limits plan a trapezoid; set profile = \"trapezoid\""
-                )
-        return self
-
-
-class CycleSpec(_Strict):
-    name: str
-    description: str = ""
-    source: str = ""
-    machine_dof: Annotated[int, Field(ge=3, le=4)] | None = None
-    start_deg: list[Finite]
-    segments: Annotated[list[Segment], Field(min_length=1)]
-
-
-@dataclass(frozen=True)
-class Cycle:
-    """A validated cycle: start pose [rad] and its segments."""
-
-    name: str
-    start: np.ndarray
-    segments: tuple[Segment, ...]
-    machine_dof: int | None = None
-    description: str = ""
-    source: str = ""
-    extra: dict = field(default_factory=dict)
-
-
-def cycle_from_dict(data: dict, source: str = "<dict>") -> Cycle:
-    """Validate a parsed cycle file into a :class:`Cycle`."""
-    try:
-        spec = CycleSpec.model_validate(data)
-    except ValidationError as err:
-        raise InputError(validation_message(err, source)) from None
-    return Cycle(
-        name=spec.name,
-        machine_dof=spec.machine_dof,
-        start=np.radians(spec.start_deg),
-        segments=tuple(spec.segments),
-        description=spec.description,
-        source=spec.source,
-    )
-
-
-def cycle_names() -> list[str]:
-    """Names of the built-in cycles."""
-    return names_in(preset_folder("cycles"))
-
-
-def load_cycle(name_or_path) -> Cycle:
-    """A built-in cycle by name (e.g. ``"paper-dig"``), a cycle file by path, or a Cycle."""
-    if isinstance(name_or_path, Cycle):
-        return name_or_path
-    if isinstance(name_or_path, str) and name_or_path in cycle_names():
-        return _builtin_cycle(name_or_path)  # package data: read once
-    return _read_cycle(name_or_path)
-
-
-def _read_cycle(name_or_path) -> Cycle:
-    data, source = read_toml(
-        name_or_path, preset_folder("cycles"), kind="cycle", builtin="built-in cycle",
-        label="cycle", error=InputError,
-    )  # fmt: skip
-    return cycle_from_dict(data, source)
-
-
-@functools.lru_cache(maxsize=32)
-def _builtin_cycle(name: str) -> Cycle:
-    cycle = _read_cycle(name)
-    cycle.start.flags.writeable = False  # shared by every caller
-    return cycle
-
-
-# --- sampling ------------------------------------------------------------------------------
-
-
 def _times(T: float, dt: float) -> np.ndarray:
     n = max(1, int(math.ceil(T / dt - 1e-9)))
     return np.linspace(0.0, T, n + 1)
@@ -327,7 +160,7 @@ def _joint_segment(machine, seg: Segment, q0: np.ndarray, dt: float):
 
 
 def _cylinder_segment(machine, seg: Segment, q0: np.ndarray, dt: float):
-    from .hydraulics import api as hyd
+    from backhoe.hydraulics import api as hyd
 
     machine.require_hydraulics()
     if len(seg.target_length) != 3:
@@ -382,7 +215,7 @@ def _cylinder_segment(machine, seg: Segment, q0: np.ndarray, dt: float):
 def _plane_tip(machine, q):
     """Tip (x, y) in the digging plane and bucket angle phi for poses q (N, n)."""
     k = machine.n - 3
-    T = _frames(machine, q)
+    T = frames(machine, q)
     inv = np.linalg.inv(T[:, k])
     tip = np.einsum("nij,nj->ni", inv, T[:, -1, :, 3])[:, :2]
     phi = (q[:, k:] + machine.theta_offset[k:]).sum(axis=1)
@@ -432,7 +265,7 @@ def _cartesian_segment(machine, seg: Segment, q0: np.ndarray, dt: float):
     phi = phi0 + u * (phi1 - phi0)
     phid, phidd = du * (phi1 - phi0), ddu * (phi1 - phi0)
     # inverse kinematics in the digging plane, swing held
-    Tp = _frames(machine, np.tile(q0, (t.size, 1)))[:, k]
+    Tp = frames(machine, np.tile(q0, (t.size, 1)))[:, k]
     tip3 = np.einsum(
         "nij,nj->ni",
         Tp,
@@ -482,7 +315,7 @@ _KINDS = {"joint": _joint_segment, "cylinder": _cylinder_segment, "cartesian": _
 
 
 def _check_limits(machine, seg_name, t, q, t0):
-    from .hydraulics.api import joint_limits
+    from backhoe.hydraulics.api import joint_limits
 
     lim = joint_limits(machine)
     tol = 1e-9

@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from backhoe.soil.models import BucketGeometry
+
 # model codes
 MCKYES, BALOVNEV, ZELENIN, CONSTANT = 0, 1, 2, 3
 MODEL_CODES = {"mckyes": MCKYES, "balovnev": BALOVNEV, "zelenin": ZELENIN, "constant": CONSTANT}
@@ -42,7 +44,7 @@ def soil_parameters(model: str, soil, j: int, bucket, r_lip: float, min_rake: fl
             pick(soil.gamma), pick(soil.c), pick(soil.c_a), pick(soil.phi), pick(soil.delta)
         )  # fmt: skip
         P[_BLOW] = pick(soil.blow_count) if soil.blow_count is not None else np.nan
-    g = bucket.geometry
+    g = BucketGeometry.of(bucket)
     P[_WIDTH], P[_PLATE], P[_RLIP], P[_MINRAKE] = bucket.width, bucket.plate_angle, r_lip, min_rake
     P[_EDGE_T], P[_EDGE_A] = g.edge_thickness, g.edge_angle
     P[_SIDE_T], P[_SIDE_L] = g.side_plate_thickness, g.side_plate_length

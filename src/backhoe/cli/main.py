@@ -13,12 +13,13 @@ import sys
 
 import numpy as np
 
-from . import dynamics, kinematics
-from .errors import BackhoeError, InputError
-from .hydraulics import api as hyd_api
-from .hydraulics import ratings
-from .loads import LOAD_FORMS, ResistiveForce
-from .machine import load_machine
+from backhoe import dynamics, kinematics
+from backhoe.errors import BackhoeError, InputError
+from backhoe.hydraulics import api as hyd_api
+from backhoe.hydraulics import ratings
+from backhoe.machines import load_machine
+from backhoe.model.loads import LOAD_FORMS, ResistiveForce
+from backhoe.soil.models import BucketGeometry
 
 
 class _Parser(argparse.ArgumentParser):
@@ -236,8 +237,8 @@ def cmd_breakout(args) -> int:
 def cmd_cycle(args) -> int:
     from pathlib import Path
 
-    from . import cycle as cycle_mod
-    from . import report
+    from backhoe.cycles import analysis as cycle_mod
+    from backhoe.report import cycle as report
 
     machine = load_machine(args.machine)
     if not (args.dt > 0 and math.isfinite(args.dt)):
@@ -259,7 +260,7 @@ def cmd_cycle(args) -> int:
         return 0
     print(report.summary_table(result, machine))
     if args.out:
-        from . import plot
+        from backhoe.report import cycle_figures as plot
 
         out = out_dir(args.out)
         steps = ["csv", "joints", "torques", "cylinders", "power", "soil", "poses"] + (
@@ -312,7 +313,7 @@ class _progress:
 
 
 def cmd_soil(args) -> int:
-    from . import soil as soil_mod
+    from backhoe import soil as soil_mod
 
     rake = math.radians(args.rake)
     bucket = None
@@ -329,7 +330,7 @@ def cmd_soil(args) -> int:
 
             soil = dataclasses.replace(soil, blow_count=args.blow_count)
         if args.machine:
-            bucket = load_machine(args.machine).require_bucket().geometry
+            bucket = BucketGeometry.of(load_machine(args.machine).require_bucket())
         elif args.model == "balovnev":
             raise InputError("model 'balovnev' needs the bucket's geometry: give `--machine`")
     res = soil_mod.soil_force(
@@ -519,7 +520,7 @@ def build_parser() -> argparse.ArgumentParser:
     so.add_argument("--json", action="store_true")
     so.set_defaults(func=cmd_soil)
 
-    from .cli_simulate import add_simulate_parser
+    from backhoe.cli.simulate import add_simulate_parser
 
     add_simulate_parser(sub)
 

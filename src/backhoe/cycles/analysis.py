@@ -8,11 +8,11 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from .dynamics import api as dyn
-from .errors import InputError
-from .hydraulics import api as hyd
-from .kinematics import tip_position
-from .trajectory import Trajectory, sample_cycle
+from backhoe.cycles.sampling import Trajectory, sample_cycle
+from backhoe.dynamics import api as dyn
+from backhoe.errors import InputError
+from backhoe.hydraulics import api as hyd
+from backhoe.kinematics import tip_position
 
 __all__ = ["CycleResult", "Peak", "analyze_cycle"]
 
@@ -92,7 +92,7 @@ class CycleResult:
 
 def _soil_force(machine, traj: Trajectory, conventions) -> np.ndarray:
     """Per-sample soil force on the tip, base frame (N, 3); ResistiveForce of each segment."""
-    from .kinematics import _frames
+    from backhoe.kinematics.chain import frames
 
     conv = dyn.get_conventions(conventions)
     N = traj.t.size
@@ -102,7 +102,7 @@ def _soil_force(machine, traj: Trajectory, conventions) -> np.ndarray:
         if load is None:
             continue
         sel = traj.segment == idx
-        plane = _frames(machine, traj.q[sel])[:, k, :3, :2]
+        plane = frames(machine, traj.q[sel])[:, k, :3, :2]
         F[sel] = plane @ load.soil_force_in_plane(conv.normal_sign)
     return F
 
@@ -122,7 +122,7 @@ def _payload_torque(machine, traj, mass, conventions):
     Newton-Euler torque of a unit point mass there, times the mass (dm/dt's thrust neglected)."""
     import dataclasses
 
-    from .dynamics.newton_euler import rnea
+    from backhoe.dynamics.newton_euler import rnea
 
     n = machine.n
     com = np.zeros((n, 3))
@@ -159,8 +159,8 @@ def analyze_cycle(
     soil_path = None
     payload_t = None
     if soil is not None:
-        from .soil import load_soil
-        from .soil.interaction import Terrain, parse_terrain, soil_along_path
+        from backhoe.soil import load_soil
+        from backhoe.soil.interaction import Terrain, parse_terrain, soil_along_path
 
         if terrain is None:
             raise InputError(

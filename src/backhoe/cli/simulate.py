@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from backhoe.errors import InputError
 
 __all__ = ["add_simulate_parser", "cmd_simulate"]
 
@@ -26,8 +26,8 @@ _GAIN_KEYS = ("kp", "kd", "ki", "swing_kp", "swing_kd")
 
 def add_simulate_parser(sub):
     """Add the ``simulate`` subcommand to an argparse subparsers object; returns its parser."""
-    from .control import CONTROLLERS
-    from .simulate import INTEGRATORS
+    from backhoe.control import CONTROLLERS
+    from backhoe.sim.simulate import INTEGRATORS
 
     s = sub.add_parser(
         "simulate", help="forward simulation of a cycle under a controller, or a passive run"
@@ -109,7 +109,7 @@ def _finite(name, value, positive=False):
 
 
 def _vector(name, values, n, machine, scale=1.0):
-    from .cli import _floats
+    from backhoe.cli.main import _floats
 
     return _floats(name, values, n, machine.name, machine.joint_names) * scale
 
@@ -188,9 +188,9 @@ def _heavier_bucket(machine, kg: float):
 
 
 def cmd_simulate(args) -> int:
-    from . import simreport
-    from .machine import load_machine
-    from .simulate import simulate
+    from backhoe.machines import load_machine
+    from backhoe.report import simulation as simreport
+    from backhoe.sim.simulate import simulate
 
     machine = load_machine(args.machine)
     n = machine.n
@@ -266,7 +266,7 @@ def cmd_simulate(args) -> int:
     cycle_name = args.cycle if controller else None
     files = []
     if args.out:
-        from .cli import _progress, out_dir
+        from backhoe.cli.main import _progress, out_dir
 
         out = out_dir(args.out)
         steps = 1 + (2 if controller is None else 3) + (result.cylinder_force is not None)

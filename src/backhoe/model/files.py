@@ -9,7 +9,7 @@ from pathlib import Path
 
 def preset_folder(*parts: str):
     """The package's presets folder (or a subfolder of it)."""
-    return resources.files("backhoe").joinpath("presets", *parts)
+    return resources.files("backhoe.model").joinpath("presets", *parts)
 
 
 def names_in(folder) -> list[str]:

@@ -1,10 +1,4 @@
-"""Kinematics of the DH chain: frame transforms, the bucket tip, its Jacobian, inverse kinematics.
-
-Standard DH: ``{i-1}T{i} = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)`` with DH
-``theta_i = q_i + theta_offset_i``. The origin of frame {i} is at the distal end of link i;
-the bucket tip is the origin of the last frame. Arrays are batched along the leading axis:
-``q`` has shape (n,) or (N, n) and results keep that leading shape.
-"""
+"""Inverse kinematics of the boom, arm and bucket (and swing): closed form, both elbow branches."""
 
 from __future__ import annotations
 
@@ -12,133 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._arrays import as_batch
-from .errors import InputError
-from .machine import Machine
+from backhoe._arrays import as_batch
+from backhoe.errors import InputError
+from backhoe.kinematics.chain import planar_start
+from backhoe.model.machine import Machine
 
-__all__ = [
-    "dh_transform",
-    "frame_transforms",
-    "tip_position",
-    "com_positions",
-    "tip_jacobian",
-    "bucket_angle",
-    "digging_plane",
-    "inverse_kinematics",
-    "IKResult",
-]
-
-
-def dh_transform(theta, d, a, alpha) -> np.ndarray:
-    """Homogeneous transform ``Rz(theta) Tz(d) Tx(a) Rx(alpha)``.
-
-    Parameters broadcast together (angles [rad], lengths [m]); result shape (..., 4, 4).
-    """
-    theta, d, a, alpha = np.broadcast_arrays(
-        *(np.asarray(x, dtype=float) for x in (theta, d, a, alpha))
-    )
-    ct, st, ca, sa = np.cos(theta), np.sin(theta), np.cos(alpha), np.sin(alpha)
-    T = np.zeros(theta.shape + (4, 4))
-    T[..., 0, 0], T[..., 0, 1], T[..., 0, 2], T[..., 0, 3] = ct, -st * ca, st * sa, a * ct
-    T[..., 1, 0], T[..., 1, 1], T[..., 1, 2], T[..., 1, 3] = st, ct * ca, -ct * sa, a * st
-    T[..., 2, 1], T[..., 2, 2], T[..., 2, 3] = sa, ca, d
-    T[..., 3, 3] = 1.0
-    return T
-
-
-def _frames(machine: Machine, q: np.ndarray) -> np.ndarray:
-    """(N, n+1, 4, 4) transforms {0}T{i} for i = 0..n from a validated (N, n) batch."""
-    N, n = q.shape
-    local = dh_transform(q + machine.theta_offset, machine.d, machine.a, machine.alpha)
-    out = np.empty((N, n + 1, 4, 4))
-    out[:, 0] = np.eye(4)
-    for i in range(n):
-        out[:, i + 1] = out[:, i] @ local[:, i]
-    return out
-
-
-def frame_transforms(machine: Machine, q) -> np.ndarray:
-    """Transforms of every DH frame in the base frame.
-
-    Parameters
-    ----------
-    q : array_like, shape (n,) or (N, n)
-        Joint angles [rad].
-
-    Returns
-    -------
-    ndarray, shape (n+1, 4, 4) or (N, n+1, 4, 4)
-        ``{0}T{i}`` for i = 0 (the base, identity) to n (the bucket tip frame).
-    """
-    qb, single = as_batch("q", q, machine.n)
-    T = _frames(machine, qb)
-    return T[0] if single else T
-
-
-def tip_position(machine: Machine, q) -> np.ndarray:
-    """Bucket tip position in the base frame, shape (3,) or (N, 3) [m]."""
-    qb, single = as_batch("q", q, machine.n)
-    p = _frames(machine, qb)[:, -1, :3, 3]
-    return p[0] if single else p
-
-
-def com_positions(machine: Machine, q) -> np.ndarray:
-    """Centres of mass of the links in the base frame, shape (n, 3) or (N, n, 3) [m]."""
-    qb, single = as_batch("q", q, machine.n)
-    T = _frames(machine, qb)[:, 1:]
-    p = np.einsum("nijk,ik->nij", T[..., :3, :3], machine.com) + T[..., :3, 3]
-    return p[0] if single else p
-
-
-def _jacobian(T: np.ndarray) -> np.ndarray:
-    z = T[:, :-1, :3, 2]
-    o = T[:, :-1, :3, 3]
-    tip = T[:, -1, :3, 3]
-    J = np.empty((T.shape[0], 6, T.shape[1] - 1))
-    J[:, :3, :] = np.cross(z, tip[:, None, :] - o).transpose(0, 2, 1)
-    J[:, 3:, :] = z.transpose(0, 2, 1)
-    return J
-
-
-def tip_jacobian(machine: Machine, q) -> np.ndarray:
-    """Geometric Jacobian of the bucket tip in the base frame.
-
-    Returns
-    -------
-    ndarray, shape (6, n) or (N, 6, n)
-        Rows 0-2 map joint rates [rad/s] to tip linear velocity [m/s], rows 3-5 to the
-        angular velocity of the bucket [rad/s], all in the base frame.
-    """
-    qb, single = as_batch("q", q, machine.n)
-    J = _jacobian(_frames(machine, qb))
-    return J[0] if single else J
-
-
-def _planar_start(machine: Machine) -> int:
-    """Index of the boom joint: 0 for a 3-DOF machine, 1 when a swing comes first."""
-    return machine.n - 3
-
-
-def digging_plane(machine: Machine, q) -> np.ndarray:
-    """Transform of the frame whose x-y plane is the digging plane, shape (4, 4) or (N, 4, 4).
-
-    This is the base frame {0} for a 3-DOF machine and frame {1} (after the swing) for a
-    4-DOF one; the boom, arm and bucket turn about its z axis.
-    """
-    qb, single = as_batch("q", q, machine.n)
-    T = _frames(machine, qb)[:, _planar_start(machine)]
-    return T[0] if single else T
-
-
-def bucket_angle(machine: Machine, q) -> np.ndarray:
-    """Angle of the bucket link (pivot to tip) to the digging plane's x axis [rad].
-
-    It is theta_2 + theta_3 + theta_4 (DH angles) for a planar boom-arm-bucket; shape () or (N,).
-    """
-    qb, single = as_batch("q", q, machine.n)
-    k = _planar_start(machine)
-    phi = (qb[:, k:] + machine.theta_offset[k:]).sum(axis=1)
-    return phi[0] if single else phi
+__all__ = ["inverse_kinematics", "IKResult", "BRANCHES"]
 
 
 @dataclass(frozen=True)
@@ -164,7 +37,7 @@ BRANCHES = ("elbow-up", "elbow-down")
 
 
 def _check_planar(machine: Machine) -> None:
-    k = _planar_start(machine)
+    k = planar_start(machine)
     if np.any(np.abs(np.sin(machine.alpha[k:])) > 1e-12):
         raise InputError(
             "inverse_kinematics needs a planar boom-arm-bucket (alpha = 0 or 180 deg for the last "
@@ -266,7 +139,7 @@ def inverse_kinematics(machine: Machine, tip, bucket_angle, branch: str = "elbow
     phi = np.broadcast_to(np.asarray(bucket_angle, dtype=float), (p.shape[0],))
     if not np.all(np.isfinite(phi)):
         raise InputError(f"`bucket_angle` must be finite; got {bucket_angle}")
-    n, k = machine.n, _planar_start(machine)
+    n, k = machine.n, planar_start(machine)
     zc = float(np.sum(machine.d[k:]))  # the planar links' offset along z of the digging plane
     q = np.full((p.shape[0], n), np.nan)
     ok = np.zeros(p.shape[0], dtype=bool)

@@ -34,9 +34,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .dynamics import api as dyn
-from .dynamics import lagrange
-from .errors import InputError
+from backhoe.dynamics import api as dyn
+from backhoe.dynamics import lagrange
+from backhoe.errors import InputError
 
 __all__ = ["SimulationResult", "simulate", "INTEGRATORS", "end_stop_stiffness", "STOP_OMEGA"]
 
@@ -49,7 +49,7 @@ def end_stop_stiffness(machine, omega: float = STOP_OMEGA) -> tuple[np.ndarray, 
     `omega` [rad/s] on the diagonal of M at the middle of the joint ranges. simulate() uses
     STOP_OMEGA = 200 rad/s, lowered to 0.5 / dt for rk4 steps above 2.5 ms so that the explicit
     integrator stays stable (RK4's limit is omega dt = 2.8)."""
-    from .control import mid_range_inertia
+    from backhoe.control import mid_range_inertia
 
     inertia = mid_range_inertia(machine)
     return inertia * omega**2, 2 * inertia * omega
@@ -122,7 +122,7 @@ class _Plant:
             self.smax = np.array([c.length_max for c in self.hyd.cylinders])
         self.g = machine.gravity
         self.conv = dyn.get_conventions("physical")
-        from .hydraulics.api import joint_limits
+        from backhoe.hydraulics.api import joint_limits
 
         self.lo, self.hi = joint_limits(machine).T
         self.stop_k, self.stop_c = end_stop_stiffness(machine, stop_omega)
@@ -148,7 +148,7 @@ class _Plant:
         """(applied torque, cylinder forces or None) after the relief-pressure force limits."""
         if self.hyd is None:
             return tau_cmd, None
-        from .hydraulics.geometry import cylinder_kinematics
+        from backhoe.hydraulics.geometry import cylinder_kinematics
 
         _, ds, _ = cylinder_kinematics(self.m, q)
         f = tau_cmd[:, self.k :] / ds
@@ -170,12 +170,12 @@ class _Plant:
         F = np.zeros((q.shape[0], 3))
         rate = np.zeros(q.shape[0])
         if load is not None and self.soil is None:
-            from .kinematics import _frames
+            from backhoe.kinematics.chain import frames
 
             ext = ext - dyn._load_torque(self.m, q, load, self.conv)
-            F = _frames(self.m, q)[:, self.k, :3, :2] @ load.soil_force_in_plane()
+            F = frames(self.m, q)[:, self.k, :3, :2] @ load.soil_force_in_plane()
         if self.soil is not None:
-            from .soil.interaction import soil_state
+            from backhoe.soil.interaction import soil_state
 
             F, rate = soil_state(self.m, q, qd, self.soil, self.soil_model, self.terrain, payload)
             ext = ext - dyn._load_torque(self.m, q, F, self.conv)
@@ -205,14 +205,14 @@ def _soils(soil):
 
     A list or tuple of soils (objects or preset names) gives one soil per rollout, stacked into
     one Soil with (B,) parameter arrays so that the soil models run once for the whole batch."""
-    from .soil import load_soil
+    from backhoe.soil import load_soil
 
     if soil is None:
         return None, None
     if isinstance(soil, list | tuple):
         if not soil:
             raise InputError("`soil` is an empty list; give one soil per rollout, or one soil")
-        from .soil import stack_soils
+        from backhoe.soil import stack_soils
 
         return stack_soils([load_soil(x) if isinstance(x, str) else x for x in soil]), len(soil)
     return (load_soil(soil) if isinstance(soil, str) else soil), None
@@ -221,7 +221,7 @@ def _soils(soil):
 def _plane_axes(machine, q) -> np.ndarray:
     """(N, 3, 2): the digging plane's x and y axes in the base frame (frame {k}, k = n - 3, is
     the base for 3 joints and turns with the swing for 4)."""
-    from .kinematics import dh_transform
+    from backhoe.kinematics import dh_transform
 
     k = machine.n - 3
     R = np.broadcast_to(np.eye(3), (q.shape[0], 3, 3))
@@ -263,7 +263,7 @@ def _stage_loads(ref) -> np.ndarray:
 
 
 def _reference(machine, cycle, dt):
-    from .trajectory import sample_cycle
+    from backhoe.cycles.sampling import sample_cycle
 
     return sample_cycle(machine, cycle, dt=dt)
 
@@ -351,7 +351,7 @@ def simulate(
         A numerical failure (non-finite state, solver failure) is reported with success False and
         the message; it does not raise.
     """
-    from .control import gain_batch, make_controller
+    from backhoe.control import gain_batch, make_controller
 
     if integrator not in INTEGRATORS:
         raise InputError(f"`integrator` must be one of {INTEGRATORS}; got {integrator!r}")
@@ -382,7 +382,7 @@ def simulate(
     terrain_obj = None
     soil_obj, soil_batch = _soils(soil)
     if soil is not None:
-        from .soil.interaction import Terrain, parse_terrain
+        from backhoe.soil.interaction import Terrain, parse_terrain
 
         if terrain is None:
             raise InputError("`terrain` is required with `soil` (e.g. 'flat:-0.6')")
@@ -492,7 +492,7 @@ def simulate(
     success, message = True, "ok"
     use_fast = False
     if fast is not False:
-        from . import _fast
+        from backhoe.sim.kernel import codegen as _fast
 
         loads_active = (
             cycle_loads and ref is not None and soil_obj is None
@@ -524,8 +524,8 @@ def simulate(
     if use_fast:
         loads_arr = _stage_loads(ref) if loads_active else None
         if soil_obj is not None:
-            from . import _fast_soil
-            from .soil.interaction import MIN_RAKE, soil_state
+            from backhoe.sim.kernel import soil as _fast_soil
+            from backhoe.soil.interaction import MIN_RAKE, soil_state
 
             # the numpy soil model once at the start: the same checks and errors for the soil
             soil_state(machine, q, qd, soil_obj, soil_model, terrain_obj, payload)
@@ -631,7 +631,7 @@ def simulate(
 
         ev = []
         if machine.hydraulics is not None and B == 1:
-            from .hydraulics.geometry import cylinder_kinematics
+            from backhoe.hydraulics.geometry import cylinder_kinematics
 
             for c, cyl in enumerate(machine.hydraulics.cylinders):
                 for end, bound in (("min", cyl.length_min), ("max", cyl.length_max)):

@@ -51,7 +51,7 @@ def machine_points(machine, q) -> dict:
     ``C`` (the bucket four-bar), ``brackets`` (N, b, 2, 2) joining off-axis pins to their link and
     ``shell`` (N, m, 2), a schematic bucket outline.
     """
-    from .kinematics import frame_transforms
+    from backhoe.kinematics import frame_transforms
 
     q = np.atleast_2d(np.asarray(q, dtype=float))
     k = machine.n - 3
@@ -64,7 +64,7 @@ def machine_points(machine, q) -> dict:
     hyd = machine.hydraulics
     if hyd is None:
         return out
-    from .hydraulics.geometry import four_bar_joint
+    from backhoe.hydraulics.geometry import four_bar_joint
 
     theta4 = q[:, k + 2] + machine.theta_offset[k + 2]
     K, _, _, C = four_bar_joint(machine, theta4)
@@ -197,7 +197,7 @@ def _machine_limits(P, tip, pad=0.15):
 
 
 def _plane_tip(machine, result):
-    from .kinematics import digging_plane
+    from backhoe.kinematics import digging_plane
 
     Tp = digging_plane(machine, result.trajectory.q)
     h = np.column_stack([result.tip, np.ones(len(result.tip))])
@@ -288,7 +288,7 @@ def _fig_torques(plt, result, machine):
 
 
 def _fig_cylinders(plt, result, machine):
-    from .report import CYLINDER_NAMES
+    from backhoe.report.cycle import CYLINDER_NAMES
 
     t = result.t
     cyl = result.cylinders
@@ -340,7 +340,7 @@ def _fig_power(plt, result, machine):
         )
     ax.plot(t, result.joint_power / 1e3, color="k", lw=1.2, label="joint power (sum tau qd)")
     if result.cylinders is not None:
-        from .report import CYLINDER_NAMES
+        from backhoe.report.cycle import CYLINDER_NAMES
 
         for i, c in enumerate(CYLINDER_NAMES):
             ax.plot(

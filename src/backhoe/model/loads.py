@@ -23,7 +23,7 @@ from typing import Literal
 
 import numpy as np
 
-from .errors import InputError
+from backhoe.errors import InputError
 
 __all__ = ["ResistiveForce", "LOAD_FORMS"]
 

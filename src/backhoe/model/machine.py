@@ -1,114 +1,23 @@
-"""The machine description: DH geometry, mass properties, limits and named operating points.
+"""The machine: DH geometry, mass properties, limits, bucket and named operating points.
 
-A machine file is TOML. It is validated with pydantic into an immutable :class:`Machine`;
-algorithms never modify a machine. Angles are degrees in files (fields end in ``_deg``)
-and radians inside; every other quantity is SI.
+An immutable :class:`Machine`; algorithms never modify a machine. Angles are radians and every
+other quantity SI. :func:`machine_from_spec` builds one from a validated file schema
+(:mod:`backhoe.model.spec`); reading files is :func:`backhoe.load_machine`'s job.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from ._files import names_in, preset_folder, read_toml
-from .errors import MachineFileError, validation_message
-from .hydraulics.model import Hydraulics, HydraulicsSpec
-from .loads import ResistiveForce
+from backhoe.errors import MachineFileError
+from backhoe.model.hydraulics import Hydraulics
+from backhoe.model.loads import ResistiveForce
+from backhoe.model.spec import JOINT_NAMES, MachineSpec
 
-__all__ = ["Machine", "OperatingPoint", "load_machine", "machine_from_dict", "preset_names"]
-
-JOINT_NAMES = {3: ("boom", "arm", "bucket"), 4: ("swing", "boom", "arm", "bucket")}
-
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class InertiaSpec(_Strict):
-    """Inertia tensor [kg m^2] in the axes of DH frame {i}, about `about`."""
-
-    about: Literal["com", "origin"]
-    Ixx: Finite
-    Iyy: Finite
-    Izz: Finite
-    Ixy: Finite = 0.0
-    Ixz: Finite = 0.0
-    Iyz: Finite = 0.0
-
-    def tensor(self) -> np.ndarray:
-        """The symmetric 3x3 tensor (products of inertia enter with a minus sign off the diagonal)."""
-        return np.array(
-            [
-                [self.Ixx, -self.Ixy, -self.Ixz],
-                [-self.Ixy, self.Iyy, -self.Iyz],
-                [-self.Ixz, -self.Iyz, self.Izz],
-            ]
-        )
-
-
-class LinkSpec(_Strict):
-    """One link and the joint that drives it (standard DH: Rz(theta) Tz(d) Tx(a) Rx(alpha))."""
-
-    name: str
-    a: Finite = Field(description="link length along x_i [m]")
-    alpha_deg: Finite = Field(description="link twist about x_i [deg]")
-    d: Finite = Field(description="link offset along z_{i-1} [m]")
-    theta_offset_deg: Finite = Field(description="DH theta = q + offset [deg]")
-    mass: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(description="[kg]")
-    com: Vec3 = Field(description="centre of mass in DH frame {i} [m]")
-    inertia: InertiaSpec
-    limits_deg: Annotated[list[float], Field(min_length=2, max_length=2)] = Field(
-        description="joint range [deg], lower then upper"
-    )
-    friction_viscous: Annotated[float, Field(ge=0, allow_inf_nan=False)] = Field(
-        0.0, description="joint viscous friction [N m s/rad] (zero unless stated)"
-    )
-    friction_coulomb: Annotated[float, Field(ge=0, allow_inf_nan=False)] = Field(
-        0.0, description="joint Coulomb friction [N m] (zero unless stated)"
-    )
-
-    @field_validator("limits_deg")
-    @classmethod
-    def _ordered(cls, v):
-        if any(math.isnan(x) for x in v) or not v[0] < v[1]:
-            raise ValueError(f"expected [lower, upper] with lower < upper (degrees); got {v}")
-        return v
-
-
-class LoadSpec(_Strict):
-    """A resistive force at the bucket tip (see backhoe.loads.ResistiveForce)."""
-
-    force: Annotated[float, Field(ge=0, allow_inf_nan=False)] = Field(description="F_r [N]")
-    digging_angle_deg: Finite
-    split_angle_deg: Finite
-
-
-class BucketSpec(_Strict):
-    """The bucket's digging geometry (docs/soil.md); lengths in m, volumes in m^3."""
-
-    width: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(
-        description="cutting width [m]"
-    )
-    side_plate_length: Annotated[float, Field(ge=0, allow_inf_nan=False)]
-    side_plate_thickness: Annotated[float, Field(ge=0, allow_inf_nan=False)]
-    edge_thickness: Annotated[float, Field(ge=0, allow_inf_nan=False)]
-    edge_angle_deg: Annotated[float, Field(gt=0, le=90, allow_inf_nan=False)]
-    plate_angle_deg: Finite = Field(
-        description="cutting plate's direction from the tip, relative to the tip-to-pivot line [deg]"
-    )
-    heaped_capacity: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(description="[m^3]")
-    payload_com: Annotated[list[Finite], Field(min_length=2, max_length=2)] = Field(
-        description="centroid of the payload in the bucket's DH frame [m]"
-    )
-    zelenin_coefficient: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = None
+__all__ = ["Machine", "OperatingPoint", "Bucket", "machine_from_spec"]
 
 
 @dataclass(frozen=True)
@@ -125,68 +34,6 @@ class Bucket:
     heaped_capacity: float
     payload_com: np.ndarray
     zelenin_coefficient: float | None = None
-
-    @property
-    def geometry(self):
-        from .soil.models import BucketGeometry
-
-        return BucketGeometry(
-            width=self.width,
-            side_plate_length=self.side_plate_length,
-            side_plate_thickness=self.side_plate_thickness,
-            edge_thickness=self.edge_thickness,
-            edge_angle=self.edge_angle,
-            zelenin_coefficient=self.zelenin_coefficient,
-        )
-
-
-class StateSpec(_Strict):
-    """A named operating point: joint angles, rates, accelerations and an optional tip load."""
-
-    description: str = ""
-    source: str = ""
-    q_deg: list[Finite]
-    qd_deg_s: list[Finite]
-    qdd_deg_s2: list[Finite]
-    load: LoadSpec | None = None
-
-
-class GravitySpec(_Strict):
-    vector: Vec3 = Field(description="gravitational acceleration in the base frame [m/s^2]")
-
-
-class MachineSpec(_Strict):
-    """The whole machine file."""
-
-    name: str
-    description: str = ""
-    source: str = ""
-    gravity: GravitySpec
-    links: list[LinkSpec]
-    states: dict[str, StateSpec] = {}
-    hydraulics: HydraulicsSpec | None = None
-    bucket: BucketSpec | None = None
-
-    @field_validator("links")
-    @classmethod
-    def _three_or_four(cls, v):
-        if len(v) not in JOINT_NAMES:
-            raise ValueError(
-                f"expected 3 links (boom, arm, bucket) or 4 (swing, boom, arm, bucket); got {len(v)}"
-            )
-        return v
-
-    @model_validator(mode="after")
-    def _states_fit(self):
-        n = len(self.links)
-        for key, st in self.states.items():
-            for fname in ("q_deg", "qd_deg_s", "qdd_deg_s2"):
-                vals = getattr(st, fname)
-                if len(vals) != n:
-                    raise ValueError(
-                        f"states.{key}.{fname}: expected {n} values (one per joint); got {len(vals)}"
-                    )
-        return self
 
 
 @dataclass(frozen=True, eq=False)
@@ -349,12 +196,9 @@ def _check_inertia(m: Machine, where: str = "") -> None:
             )
 
 
-def machine_from_dict(data: dict, source: str = "<dict>") -> Machine:
-    """Validate a parsed machine file (a dict as read from TOML) into a :class:`Machine`."""
-    try:
-        spec = MachineSpec.model_validate(data)
-    except ValidationError as err:
-        raise MachineFileError(validation_message(err, source)) from None
+def machine_from_spec(spec: MachineSpec, source: str) -> Machine:
+    """The :class:`Machine` of a validated machine file, without its hydraulics (which
+    :func:`backhoe.hydraulics.build.attach_hydraulics` checks against the geometry)."""
     n = len(spec.links)
     rad = np.radians
     inertia = []
@@ -416,27 +260,4 @@ def machine_from_dict(data: dict, source: str = "<dict>") -> Machine:
     )
     _freeze(m)
     _check_inertia(m, where=f"{source}: ")
-    if spec.hydraulics is not None:
-        from .hydraulics.build import attach_hydraulics
-
-        m = attach_hydraulics(m, spec.hydraulics, source)
     return m
-
-
-def preset_names() -> list[str]:
-    """Names of the built-in machines."""
-    return names_in(preset_folder())
-
-
-def load_machine(name_or_path: str | Path) -> Machine:
-    """Load a built-in machine by name (e.g. ``"mini-backhoe"``) or a machine file by path.
-
-    >>> m = load_machine("mini-backhoe")
-    >>> m.n, m.joint_names
-    (3, ('boom', 'arm', 'bucket'))
-    """
-    data, source = read_toml(
-        name_or_path, preset_folder(), kind="machine", builtin="built-in preset", label="preset",
-        error=MachineFileError,
-    )  # fmt: skip
-    return machine_from_dict(data, source)

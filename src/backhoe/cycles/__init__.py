@@ -1,0 +1,22 @@
+"""Work cycles: cycle files (:mod:`.spec`), their sampling into trajectories (:mod:`.sampling`)
+and the analysis of a sampled cycle (:mod:`.analysis`: torques, cylinders, power, soil)."""
+
+from backhoe.cycles.analysis import CycleResult, Peak, analyze_cycle
+from backhoe.cycles.sampling import Trajectory, profile, sample_cycle, trapezoid_timing
+from backhoe.cycles.spec import PROFILES, Cycle, Segment, cycle_from_dict, cycle_names, load_cycle
+
+__all__ = [
+    "PROFILES",
+    "Cycle",
+    "Segment",
+    "cycle_from_dict",
+    "cycle_names",
+    "load_cycle",
+    "Trajectory",
+    "profile",
+    "sample_cycle",
+    "trapezoid_timing",
+    "CycleResult",
+    "Peak",
+    "analyze_cycle",
+]

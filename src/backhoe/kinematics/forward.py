@@ -1,0 +1,84 @@
+"""Forward kinematics: frames, the bucket tip, its Jacobian, the centres of mass, the digging plane.
+
+``q`` has shape (n,) or (N, n) [rad] and results keep that leading shape; positions are in the base
+frame [m].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from backhoe._arrays import as_batch
+from backhoe.kinematics.chain import frames, jacobian_from_frames, planar_start
+from backhoe.model.machine import Machine
+
+__all__ = ["frame_transforms", "tip_position", "com_positions", "tip_jacobian", "bucket_angle", "digging_plane"]
+
+
+def frame_transforms(machine: Machine, q) -> np.ndarray:
+    """Transforms of every DH frame in the base frame.
+
+    Parameters
+    ----------
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad].
+
+    Returns
+    -------
+    ndarray, shape (n+1, 4, 4) or (N, n+1, 4, 4)
+        ``{0}T{i}`` for i = 0 (the base, identity) to n (the bucket tip frame).
+    """
+    qb, single = as_batch("q", q, machine.n)
+    T = frames(machine, qb)
+    return T[0] if single else T
+
+
+def tip_position(machine: Machine, q) -> np.ndarray:
+    """Bucket tip position in the base frame, shape (3,) or (N, 3) [m]."""
+    qb, single = as_batch("q", q, machine.n)
+    p = frames(machine, qb)[:, -1, :3, 3]
+    return p[0] if single else p
+
+
+def com_positions(machine: Machine, q) -> np.ndarray:
+    """Centres of mass of the links in the base frame, shape (n, 3) or (N, n, 3) [m]."""
+    qb, single = as_batch("q", q, machine.n)
+    T = frames(machine, qb)[:, 1:]
+    p = np.einsum("nijk,ik->nij", T[..., :3, :3], machine.com) + T[..., :3, 3]
+    return p[0] if single else p
+
+
+def tip_jacobian(machine: Machine, q) -> np.ndarray:
+    """Geometric Jacobian of the bucket tip in the base frame.
+
+    Returns
+    -------
+    ndarray, shape (6, n) or (N, 6, n)
+        Rows 0-2 map joint rates [rad/s] to tip linear velocity [m/s], rows 3-5 to the
+        angular velocity of the bucket [rad/s], all in the base frame.
+    """
+    qb, single = as_batch("q", q, machine.n)
+    J = jacobian_from_frames(frames(machine, qb))
+    return J[0] if single else J
+
+
+def digging_plane(machine: Machine, q) -> np.ndarray:
+    """Transform of the frame whose x-y plane is the digging plane, shape (4, 4) or (N, 4, 4).
+
+    This is the base frame {0} for a 3-DOF machine and frame {1} (after the swing) for a
+    4-DOF one; the boom, arm and bucket turn about its z axis.
+    """
+    qb, single = as_batch("q", q, machine.n)
+    T = frames(machine, qb)[:, planar_start(machine)]
+    return T[0] if single else T
+
+
+def bucket_angle(machine: Machine, q) -> np.ndarray:
+    """Angle of the bucket link (pivot to tip) to the digging plane's x axis [rad].
+
+    It is theta_2 + theta_3 + theta_4 (DH angles) for a planar boom-arm-bucket; shape () or (N,).
+    """
+    qb, single = as_batch("q", q, machine.n)
+    k = planar_start(machine)
+    phi = (qb[:, k:] + machine.theta_offset[k:]).sum(axis=1)
+    return phi[0] if single else phi
