@@ -13,8 +13,9 @@ import sys
 import numpy as np
 import pytest
 
-from backhoe.cli.main import _Parser
-from backhoe.cli.simulate import add_simulate_parser, cmd_simulate
+from backhoe.cli.common import Parser as _Parser
+from backhoe.cli.simulate import add_parsers as add_simulate_parser
+from backhoe.cli.simulate import cmd_simulate
 from backhoe.errors import BackhoeError
 
 PNG = b"\x89PNG\r\n\x1a\n"

@@ -1,6 +1,6 @@
 """``backhoe simulate``: forward simulation of a cycle under a controller, or a passive run.
 
-Wired into :func:`backhoe.cli.build_parser` with ``add_simulate_parser(sub)``. Parses, calls
+Wired into :func:`backhoe.cli.main.build_parser` with ``add_parsers(sub)``. Parses, calls
 :func:`backhoe.simulate`, prints; no physics here. Degrees appear only with ``--deg`` (passive
 initial state) and are converted at once. Bad input raises :class:`~backhoe.errors.InputError`
 (one line; ``backhoe.cli.main`` prints it and exits with status 2).
@@ -17,17 +17,20 @@ from pathlib import Path
 
 import numpy as np
 
+from backhoe.cli.common import floats, out_dir, progress
+from backhoe.control import CONTROLLERS
 from backhoe.errors import InputError
+from backhoe.machines import load_machine
+from backhoe.report import simulation as simreport
+from backhoe.sim.simulate import INTEGRATORS, simulate
 
-__all__ = ["add_simulate_parser", "cmd_simulate"]
+__all__ = ["add_parsers", "cmd_simulate"]
 
 _GAIN_KEYS = ("kp", "kd", "ki", "swing_kp", "swing_kd")
 
 
-def add_simulate_parser(sub):
+def add_parsers(sub) -> None:
     """Add the ``simulate`` subcommand to an argparse subparsers object; returns its parser."""
-    from backhoe.control import CONTROLLERS
-    from backhoe.sim.simulate import INTEGRATORS
 
     s = sub.add_parser(
         "simulate", help="forward simulation of a cycle under a controller, or a passive run"
@@ -109,9 +112,7 @@ def _finite(name, value, positive=False):
 
 
 def _vector(name, values, n, machine, scale=1.0):
-    from backhoe.cli.main import _floats
-
-    return _floats(name, values, n, machine.name, machine.joint_names) * scale
+    return floats(name, values, n, machine.name, machine.joint_names) * scale
 
 
 def _gains_file(path) -> dict:
@@ -188,9 +189,6 @@ def _heavier_bucket(machine, kg: float):
 
 
 def cmd_simulate(args) -> int:
-    from backhoe.machines import load_machine
-    from backhoe.report import simulation as simreport
-    from backhoe.sim.simulate import simulate
 
     machine = load_machine(args.machine)
     n = machine.n
@@ -266,11 +264,9 @@ def cmd_simulate(args) -> int:
     cycle_name = args.cycle if controller else None
     files = []
     if args.out:
-        from backhoe.cli.main import _progress, out_dir
-
         out = out_dir(args.out)
         steps = 1 + (2 if controller is None else 3) + (result.cylinder_force is not None)
-        with _progress(steps, "report") as bar:
+        with progress(steps, "report") as bar:
             files = [simreport.write_sim_csv(result, machine, out / "simulation.csv")]
             bar("csv")
             files += simreport.write_sim_figures(

@@ -1,0 +1,71 @@
+"""The `cycle` command: a work cycle's torques, cylinders, power and soil, as a table, JSON or a report folder."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+from backhoe import dynamics
+from backhoe.cli.common import out_dir, progress
+from backhoe.cycles import analysis as cycle_mod
+from backhoe.errors import InputError
+from backhoe.machines import load_machine
+from backhoe.report import cycle as report
+from backhoe.report import cycle_figures as plot
+
+
+def cmd_cycle(args) -> int:
+    machine = load_machine(args.machine)
+    if not (args.dt > 0 and math.isfinite(args.dt)):
+        raise InputError(f"`--dt` must be a positive number of seconds; got {args.dt}")
+    if args.terrain and not args.soil:
+        raise InputError("`--terrain` goes with `--soil` (a soil preset or TOML file)")
+    result = cycle_mod.analyze_cycle(
+        machine,
+        args.cycle,
+        dt=args.dt,
+        method=args.method,
+        conventions=args.conventions,
+        soil=args.soil,
+        soil_model=args.soil_model,
+        terrain=args.terrain,
+    )
+    if args.json:
+        print(json.dumps(report.result_json(result, machine)))
+        return 0
+    print(report.summarytable(result, machine))
+    if args.out:
+        out = out_dir(args.out)
+        steps = ["csv", "joints", "torques", "cylinders", "power", "soil", "poses"] + (
+            ["gif"] if args.gif else []
+        )
+        with progress(len(steps), "report") as bar:
+            files = [report.write_csv(result, machine, out / "cycle.csv")]
+            bar("csv")
+            files += plot.write_figures(result, machine, out, gif=args.gif, progress=bar)
+        print(f"\nReport written to {out.resolve()}/:")
+        for f in files:
+            print(f"  {Path(f).name}")
+    return 0
+
+
+def add_parsers(sub) -> None:
+    """Add the 'cycle' commands to the subparsers `sub`."""
+    cy = sub.add_parser(
+        "cycle", help="torques, cylinder forces, pressures, power over a work cycle"
+    )
+    cy.add_argument("--machine", required=True, help="preset name or TOML machine file")
+    cy.add_argument(
+        "--cycle", required=True, help="built-in cycle (e.g. paper-dig) or TOML cycle file"
+    )
+    cy.add_argument("--dt", type=float, default=0.01, help="sampling step [s] (default 0.01)")
+    cy.add_argument("--method", default="newton-euler", choices=dynamics.METHODS)
+    cy.add_argument("--conventions", default="physical", choices=sorted(dynamics.CONVENTIONS))
+    cy.add_argument("--soil", help="soil preset (e.g. loam) or TOML file: compute the soil force")
+    cy.add_argument("--soil-model", default="mckyes", choices=["mckyes", "balovnev", "zelenin"])
+    cy.add_argument("--terrain", help="with --soil: 'flat:H' or 'profile:x0,y0,x1,y1,...' [m]")
+    cy.add_argument("--out", help="folder for the CSV time series and the figures")
+    cy.add_argument("--gif", action="store_true", help="with --out, also an animated GIF")
+    cy.add_argument("--json", action="store_true", help="print the time series as one JSON object")
+    cy.set_defaults(func=cmd_cycle)
