@@ -26,7 +26,7 @@ def cylinder_dict(machine, q, qd, qdd, tau) -> dict:
     return out
 
 
-def _cylindertable(cyl: dict) -> str:
+def cylinder_table(cyl: dict) -> str:
     header = [
         "cylinder",
         "s [m]",
@@ -69,7 +69,7 @@ def cmd_cylinders(args) -> int:
         print(json.dumps(cyl, indent=2))
         return 0
     print(f"Cylinders of '{machine.name}' at {label}; joint torques from {source}")
-    print(_cylindertable(cyl))
+    print(cylinder_table(cyl))
     return 0
 
 
