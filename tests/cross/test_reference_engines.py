@@ -28,7 +28,7 @@ import pytest
 
 import backhoe
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import reference_models as rm  # noqa: E402
 
 RTOL_PIN = 1e-9
