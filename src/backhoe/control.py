@@ -19,6 +19,8 @@ import numpy as np
 
 from backhoe.dynamics import api as dyn
 from backhoe.errors import InputError
+from backhoe.hydraulics import api as hyd
+from backhoe.hydraulics.api import joint_limits
 
 __all__ = [
     "ComputedTorque",
@@ -111,13 +113,11 @@ class CylinderPID:
 
     def error(self, q, ref):
         """The stroke error e_s = s_ref - s (B, 3) [m]: the time derivative of the integral."""
-        from backhoe.hydraulics import api as hyd
 
         return hyd.cylinder_lengths(self.model, ref[0]) - hyd.cylinder_lengths(self.model, q)
 
     def law(self, t, q, qd, ref, integral):
         """tau (B, n) [N m] for the integral of e_s given as `integral` (B, 3) [m s]."""
-        from backhoe.hydraulics import api as hyd
 
         q_ref, qd_ref, _ = ref
         k = self.model.n - 3
@@ -161,7 +161,6 @@ def mid_range_inertia(machine) -> np.ndarray:
 
 @functools.lru_cache(maxsize=32)
 def _mid_range_inertia(key, machine):
-    from backhoe.hydraulics.api import joint_limits
 
     mid = joint_limits(machine).mean(axis=1)
     return np.diag(dyn.mass_matrix(machine, mid, method="lagrange-euler"))

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -116,7 +117,6 @@ def _vector(name, values, n, machine, scale=1.0):
 
 
 def _gains_file(path) -> dict:
-    import tomllib
 
     p = Path(path)
     try:

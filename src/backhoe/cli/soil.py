@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -24,8 +25,6 @@ def cmd_soil(args) -> int:
             raise InputError(f"model '{args.model}' needs `--soil` (a preset or TOML file)")
         soil = soil_mod.load_soil(args.soil)
         if args.blow_count is not None:
-            import dataclasses
-
             soil = dataclasses.replace(soil, blow_count=args.blow_count)
         if args.machine:
             bucket = BucketGeometry.of(load_machine(args.machine).require_bucket())

@@ -3,6 +3,7 @@ over a sampled work cycle, with the peaks a designer sizes parts from."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -10,9 +11,13 @@ from scipy.integrate import cumulative_trapezoid
 
 from backhoe.cycles.sampling import Trajectory, sample_cycle
 from backhoe.dynamics import api as dyn
+from backhoe.dynamics.newton_euler import rnea
 from backhoe.errors import InputError
 from backhoe.hydraulics import api as hyd
 from backhoe.kinematics import tip_position
+from backhoe.kinematics.chain import frames
+from backhoe.soil import load_soil
+from backhoe.soil.interaction import Terrain, parse_terrain, soil_along_path
 
 __all__ = ["CycleResult", "Peak", "analyze_cycle"]
 
@@ -92,7 +97,6 @@ class CycleResult:
 
 def _soil_force(machine, traj: Trajectory, conventions) -> np.ndarray:
     """Per-sample soil force on the tip, base frame (N, 3); ResistiveForce of each segment."""
-    from backhoe.kinematics.chain import frames
 
     conv = dyn.get_conventions(conventions)
     N = traj.t.size
@@ -107,7 +111,7 @@ def _soil_force(machine, traj: Trajectory, conventions) -> np.ndarray:
     return F
 
 
-def _load_torque(machine, traj: Trajectory, conventions) -> np.ndarray:
+def load_torque_batch(machine, traj: Trajectory, conventions) -> np.ndarray:
     tau = np.zeros_like(traj.q)
     for idx, load in enumerate(traj.loads):
         if load is None:
@@ -120,9 +124,6 @@ def _load_torque(machine, traj: Trajectory, conventions) -> np.ndarray:
 def _payload_torque(machine, traj, mass, conventions):
     """Torque a point payload of mass (N,) [kg] at the bucket's payload centroid needs: the
     Newton-Euler torque of a unit point mass there, times the mass (dm/dt's thrust neglected)."""
-    import dataclasses
-
-    from backhoe.dynamics.newton_euler import rnea
 
     n = machine.n
     com = np.zeros((n, 3))
@@ -159,9 +160,6 @@ def analyze_cycle(
     soil_path = None
     payload_t = None
     if soil is not None:
-        from backhoe.soil import load_soil
-        from backhoe.soil.interaction import Terrain, parse_terrain, soil_along_path
-
         if terrain is None:
             raise InputError(
                 "`terrain` is required with `soil` (e.g. 'flat:-0.6'; metres, digging plane)"
@@ -173,7 +171,7 @@ def analyze_cycle(
         payload_t = _payload_torque(machine, traj, soil_path.payload_mass, conventions)
         soil_force = soil_path.force
     else:
-        load_t = _load_torque(machine, traj, conventions)
+        load_t = load_torque_batch(machine, traj, conventions)
         soil_force = _soil_force(machine, traj, conventions)
     tau = rigid.tau + load_t + (0.0 if payload_t is None else payload_t)
     terms = dyn.TorqueTerms(rigid.inertia, rigid.coriolis, rigid.gravity, load_t, tau, payload_t)

@@ -30,6 +30,8 @@ import numpy as np
 
 from backhoe.cycles.spec import PROFILES, Segment, load_cycle
 from backhoe.errors import InputError
+from backhoe.hydraulics import api as hyd
+from backhoe.hydraulics.api import joint_limits
 from backhoe.kinematics.chain import frames
 from backhoe.kinematics.inverse import inverse_kinematics
 from backhoe.model.loads import ResistiveForce
@@ -160,7 +162,6 @@ def _joint_segment(machine, seg: Segment, q0: np.ndarray, dt: float):
 
 
 def _cylinder_segment(machine, seg: Segment, q0: np.ndarray, dt: float):
-    from backhoe.hydraulics import api as hyd
 
     machine.require_hydraulics()
     if len(seg.target_length) != 3:
@@ -315,7 +316,6 @@ _KINDS = {"joint": _joint_segment, "cylinder": _cylinder_segment, "cartesian": _
 
 
 def _check_limits(machine, seg_name, t, q, t0):
-    from backhoe.hydraulics.api import joint_limits
 
     lim = joint_limits(machine)
     tol = 1e-9

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from backhoe._arrays import as_batch, broadcast_rows, same_length
+from backhoe.batching import check_machine, joint_batches
 from backhoe.dynamics import lagrange, paper
 from backhoe.dynamics.conventions import Conventions, get_conventions
 from backhoe.dynamics.newton_euler import rnea
@@ -46,31 +46,6 @@ _CHUNK = 8192
 def _check_method(method: str, allowed=METHODS) -> None:
     if method not in allowed:
         raise InputError(f"`method` must be one of {allowed}; got {method!r}")
-
-
-def _check_machine(machine) -> None:
-    if not isinstance(machine, Machine):
-        raise InputError(
-            f"`machine` must be a backhoe Machine (see backhoe.load_machine); got {type(machine).__name__}"
-        )
-
-
-def _batches(machine, **arrays):
-    """Validate and broadcast the named (n,) / (N, n) arrays; None passes through."""
-    _check_machine(machine)
-    out, single = {}, True
-    for name, value in arrays.items():
-        if value is None:
-            out[name] = None
-            continue
-        arr, s = as_batch(name, value, machine.n)
-        out[name] = arr
-        single = single and s
-    present = {k: v for k, v in out.items() if v is not None}
-    N = same_length(**present)
-    for k, v in present.items():
-        out[k] = np.ascontiguousarray(broadcast_rows(v, N))
-    return out, single, N
 
 
 def _theta(machine, q):
@@ -122,12 +97,12 @@ def load_torque(
         A :class:`~backhoe.loads.ResistiveForce`, or the force of the soil on the bucket tip
         in the base frame [N] (mapped by ``-J^T F``).
     """
-    qs, single, N = _batches(machine, q=q)
-    tau = _load_torque(machine, qs["q"], load, get_conventions(conventions))
+    qs, single, N = joint_batches(machine, q=q)
+    tau = load_torque_batch(machine, qs["q"], load, get_conventions(conventions))
     return tau[0] if single else tau
 
 
-def _load_torque(machine, q, load, conv: Conventions) -> np.ndarray:
+def load_torque_batch(machine, q, load, conv: Conventions) -> np.ndarray:
     N, n = q.shape
     if load is None:
         return np.zeros((N, n))
@@ -208,13 +183,13 @@ def torque_terms(
     """
     _check_method(method)
     conv = get_conventions(conventions)
-    b, single, N = _batches(machine, q=q, qd=qd, qdd=qdd)
+    b, single, N = joint_batches(machine, q=q, qd=qd, qdd=qdd)
     q_, qd_, qdd_ = b["q"], b["qd"], b["qdd"]
     zero_g = np.zeros(3)
     inertia = _rigid(machine, q_, None, qdd_, zero_g, method)
     coriolis = _rigid(machine, q_, qd_, None, zero_g, method)
     gravity = _rigid(machine, q_, None, None, _gravity(machine, conv), method)
-    load_t = _load_torque(machine, q_, load, conv)
+    load_t = load_torque_batch(machine, q_, load, conv)
     tau = inertia + coriolis + gravity + load_t
     pick = (lambda x: x[0]) if single else (lambda x: x)
     return TorqueTerms(*(pick(x) for x in (inertia, coriolis, gravity, load_t, tau)))
@@ -257,10 +232,10 @@ def inverse_dynamics(
     """
     _check_method(method)
     conv = get_conventions(conventions)
-    b, single, N = _batches(machine, q=q, qd=qd, qdd=qdd)
+    b, single, N = joint_batches(machine, q=q, qd=qd, qdd=qdd)
     tau = _rigid(machine, b["q"], b["qd"], b["qdd"], _gravity(machine, conv), method)
     if load is not None:
-        tau = tau + _load_torque(machine, b["q"], load, conv)
+        tau = tau + load_torque_batch(machine, b["q"], load, conv)
     return tau[0] if single else tau
 
 
@@ -271,7 +246,7 @@ def mass_matrix(machine: Machine, q, method: str = "newton-euler") -> np.ndarray
     joint j at rest without gravity.
     """
     _check_method(method)
-    b, single, N = _batches(machine, q=q)
+    b, single, N = joint_batches(machine, q=q)
     q_ = b["q"]
     n = machine.n
     if method == "newton-euler":
@@ -296,7 +271,7 @@ def coriolis_matrix(machine: Machine, q, qd, method: str = "lagrange-euler") -> 
     ``method`` is "lagrange-euler" or "paper" (Newton-Euler yields C qd, not the matrix).
     """
     _check_method(method, ("lagrange-euler", "paper"))
-    b, single, N = _batches(machine, q=q, qd=qd)
+    b, single, N = joint_batches(machine, q=q, qd=qd)
     th = _theta(machine, b["q"])
     if method == "lagrange-euler":
         C = _chunked(lagrange.compiled_model(machine).coriolis, N, th, b["qd"])
@@ -311,7 +286,7 @@ def gravity_torque(
     """Gravity torque G(q), shape (n,) or (N, n) [N m]; G = dV/dq under "physical"."""
     _check_method(method)
     conv = get_conventions(conventions)
-    b, single, N = _batches(machine, q=q)
+    b, single, N = joint_batches(machine, q=q)
     G = _rigid(machine, b["q"], None, None, _gravity(machine, conv), method)
     return G[0] if single else G
 
@@ -336,11 +311,11 @@ def forward_dynamics(
     """
     _check_method(method)
     conv = get_conventions(conventions)
-    b, single, N = _batches(machine, q=q, qd=qd, tau=tau)
+    b, single, N = joint_batches(machine, q=q, qd=qd, tau=tau)
     q_, qd_, tau_ = b["q"], b["qd"], b["tau"]
     bias = _rigid(machine, q_, qd_, None, _gravity(machine, conv), method)
     if load is not None:
-        bias = bias + _load_torque(machine, q_, load, conv)
+        bias = bias + load_torque_batch(machine, q_, load, conv)
     M = mass_matrix(machine, q_, method=method)
     qdd = np.linalg.solve(M, (tau_ - bias)[..., None])[..., 0]
     return qdd[0] if single else qdd
@@ -349,14 +324,14 @@ def forward_dynamics(
 def potential_energy(machine: Machine, q) -> np.ndarray:
     """Gravitational potential energy ``V = -sum_i m_i g . p_i`` [J], shape () or (N,);
     zero with every centre of mass at the base origin's height."""
-    _check_machine(machine)
+    check_machine(machine)
     p = com_positions(machine, q)
     return -np.einsum("i,...ik,k->...", machine.mass, p, machine.gravity)
 
 
 def kinetic_energy(machine: Machine, q, qd, method: str = "newton-euler") -> np.ndarray:
     """Kinetic energy ``T = qd^T M(q) qd / 2`` [J], shape () or (N,)."""
-    b, single, N = _batches(machine, q=q, qd=qd)
+    b, single, N = joint_batches(machine, q=q, qd=qd)
     M = mass_matrix(machine, b["q"], method=method)
     T = 0.5 * np.einsum("ni,nij,nj->n", b["qd"], M, b["qd"])
     return T[0] if single else T

@@ -67,7 +67,7 @@ def _link_symbols(i: int, n: int):
     }
 
 
-def _link_values(machine, i: int) -> dict:
+def link_values(machine, i: int) -> dict:
     inertia = machine.inertia[i]
     return {
         "a": machine.a[i],
@@ -88,7 +88,7 @@ def _link_values(machine, i: int) -> dict:
 def _structure(machine) -> tuple:
     """What the symbolic form depends on: the twists and which parameters are zero."""
     zeros = tuple(
-        tuple(sorted(k for k, v in _link_values(machine, i).items() if v == 0.0))
+        tuple(sorted(k for k, v in link_values(machine, i).items() if v == 0.0))
         for i in range(machine.n)
     )
     return (machine.n, tuple(float(a) for a in machine.alpha), zeros)
@@ -331,5 +331,5 @@ def compiled_model(machine) -> CompiledModel:
     """Numeric M, C, G, tau of this machine (generated once per machine's numbers)."""
     structure = _structure(machine)
     sm = _derive(structure)
-    values = tuple(float(_link_values(machine, i)[key]) for i, key, _ in sm.params)
+    values = tuple(float(link_values(machine, i)[key]) for i, key, _ in sm.params)
     return _compile(structure, values)

@@ -17,8 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from backhoe._arrays import as_batch, broadcast_rows, same_length
-from backhoe.dynamics.api import _batches
+from backhoe.batching import as_batch, broadcast_rows, joint_batches, same_length
 from backhoe.errors import InputError
 from backhoe.hydraulics.geometry import cylinder_kinematics, thetas_from_lengths
 
@@ -61,7 +60,7 @@ def cylinder_lengths(machine, q) -> np.ndarray:
     q : array_like, shape (n,) or (N, n)
         Joint angles [rad].
     """
-    b, single, _ = _batches(machine, q=q)
+    b, single, _ = joint_batches(machine, q=q)
     return _out(_kin(machine, b["q"])[0], single)
 
 
@@ -70,7 +69,7 @@ def cylinder_jacobian(machine, q) -> np.ndarray:
 
     The nonzero entries are the cylinders' effective moment arms (signed).
     """
-    b, single, N = _batches(machine, q=q)
+    b, single, N = joint_batches(machine, q=q)
     _, ds, _ = _kin(machine, b["q"])
     k = machine.n - 3
     J = np.zeros((N, 3, machine.n))
@@ -81,7 +80,7 @@ def cylinder_jacobian(machine, q) -> np.ndarray:
 
 def cylinder_rates(machine, q, qd) -> np.ndarray:
     """Cylinder velocities ds/dt = (ds/dq) qd, shape (3,) or (N, 3) [m/s]."""
-    b, single, _ = _batches(machine, q=q, qd=qd)
+    b, single, _ = joint_batches(machine, q=q, qd=qd)
     k = machine.n - 3
     _, ds, _ = _kin(machine, b["q"])
     return _out(ds * b["qd"][:, k:], single)
@@ -89,7 +88,7 @@ def cylinder_rates(machine, q, qd) -> np.ndarray:
 
 def cylinder_accelerations(machine, q, qd, qdd) -> np.ndarray:
     """Cylinder accelerations ``s'' = (ds/dq) qdd + (d2s/dq2) qd^2``, shape (3,) or (N, 3) [m/s^2]."""
-    b, single, _ = _batches(machine, q=q, qd=qd, qdd=qdd)
+    b, single, _ = joint_batches(machine, q=q, qd=qd, qdd=qdd)
     k = machine.n - 3
     _, ds, dds = _kin(machine, b["q"])
     return _out(ds * b["qdd"][:, k:] + dds * b["qd"][:, k:] ** 2, single)
@@ -112,7 +111,7 @@ def joint_rates_from_cylinders(machine, q, sd) -> np.ndarray:
     sd : array_like, shape (3,) or (N, 3)
         Cylinder velocities [m/s].
     """
-    b, single_q, N = _batches(machine, q=q)
+    b, single_q, N = joint_batches(machine, q=q)
     sd_, single_s = _cyl_batch("sd", sd)
     N = same_length(q=b["q"], sd=sd_)
     q_, sd_ = broadcast_rows(b["q"], N), broadcast_rows(sd_, N)
@@ -126,7 +125,7 @@ def joint_accelerations_from_cylinders(machine, q, qd, sdd) -> np.ndarray:
     The general form of eqs. (24), (26), (28), (32): ``qdd = (sdd - (d2s/dq2) qd^2) / (ds/dq)``.
     qd: (n,) or (N, n) [rad/s]; sdd: (3,) or (N, 3) [m/s^2]; returns (3,) or (N, 3).
     """
-    b, single_q, _ = _batches(machine, q=q, qd=qd)
+    b, single_q, _ = joint_batches(machine, q=q, qd=qd)
     sdd_, single_s = _cyl_batch("sdd", sdd)
     N = same_length(q=b["q"], sdd=sdd_)
     q_, qd_, sdd_ = (broadcast_rows(x, N) for x in (b["q"], b["qd"], sdd_))
@@ -208,7 +207,7 @@ def cylinder_forces(machine, q, tau) -> np.ndarray:
     tau : array_like, shape (n,) or (N, n)
         Joint torques [N m] (the swing torque, if any, is not carried by a cylinder).
     """
-    b, single, _ = _batches(machine, q=q, tau=tau)
+    b, single, _ = joint_batches(machine, q=q, tau=tau)
     k = machine.n - 3
     _, ds, _ = _kin(machine, b["q"])
     return _out(b["tau"][:, k:] / ds, single)
@@ -246,7 +245,7 @@ def cylinder_state(machine, q, qd, qdd, tau) -> CylinderState:
     q, qd, qdd, tau : (n,) or (N, n) [rad, rad/s, rad/s^2, N m].
     """
     hyd = machine.require_hydraulics()
-    b, single, _ = _batches(machine, q=q, qd=qd, qdd=qdd, tau=tau)
+    b, single, _ = joint_batches(machine, q=q, qd=qd, qdd=qdd, tau=tau)
     k = machine.n - 3
     s, ds, dds = _kin(machine, b["q"])
     qd_, qdd_ = b["qd"][:, k:], b["qdd"][:, k:]

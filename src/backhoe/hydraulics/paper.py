@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from backhoe._arrays import as_batch
+from backhoe.batching import as_batch
 from backhoe.hydraulics.geometry import _cross, _moving_point, _planar_theta, _rot, four_bar_joint
 
 __all__ = [

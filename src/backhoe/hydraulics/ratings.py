@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from backhoe.dynamics.api import _batches
+from backhoe.batching import joint_batches
 from backhoe.errors import InputError
 from backhoe.hydraulics.api import _kin
 from backhoe.kinematics.chain import frames
@@ -182,7 +182,7 @@ def digging_force(machine, q, kind: str = "bucket", standard: str = "ISO 6015") 
         ISO 6015 rates at the bucket lip (tooth_length inside the tip), SAE J1179 at the tips.
     """
     _check(kind, standard)
-    b, single, N = _batches(machine, q=q)
+    b, single, N = joint_batches(machine, q=q)
     if N != 1:
         raise InputError(f"`q` must be one pose of shape ({machine.n},); got {np.shape(q)}")
     out = _ratings(machine, b["q"], kind, standard)
@@ -227,7 +227,7 @@ def max_digging_force(
             base[0] = 0.0
         varying = [k, k + 1, k + 2]
     else:
-        b, _, _ = _batches(machine, q=q)
+        b, _, _ = joint_batches(machine, q=q)
         base = b["q"][0].copy()
         varying = [w]
     grids = [np.linspace(lim[j, 0], lim[j, 1], samples) for j in varying]

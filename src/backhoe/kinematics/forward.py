@@ -8,11 +8,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from backhoe._arrays import as_batch
+from backhoe.batching import as_batch
 from backhoe.kinematics.chain import frames, jacobian_from_frames, planar_start
 from backhoe.model.machine import Machine
 
-__all__ = ["frame_transforms", "tip_position", "com_positions", "tip_jacobian", "bucket_angle", "digging_plane"]
+__all__ = [
+    "frame_transforms",
+    "tip_position",
+    "com_positions",
+    "tip_jacobian",
+    "bucket_angle",
+    "digging_plane",
+]
 
 
 def frame_transforms(machine: Machine, q) -> np.ndarray:

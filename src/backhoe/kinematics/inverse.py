@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from backhoe._arrays import as_batch
+from backhoe.batching import as_batch
 from backhoe.errors import InputError
 from backhoe.kinematics.chain import planar_start
 from backhoe.model.machine import Machine

@@ -8,7 +8,7 @@ other quantity SI. :func:`machine_from_spec` builds one from a validated file sc
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -127,7 +127,6 @@ class Machine:
 
     def replace(self, **changes) -> Machine:
         """A copy with some attributes changed (arrays are validated again)."""
-        from dataclasses import replace
 
         m = replace(self, **changes)
         _freeze(m)

@@ -11,7 +11,15 @@ from pydantic import Field, field_validator, model_validator
 from backhoe.model.base import Finite, LoadSpec, StrictModel, Vec3
 from backhoe.model.hydraulics import HydraulicsSpec
 
-__all__ = ["MachineSpec", "LinkSpec", "InertiaSpec", "BucketSpec", "StateSpec", "GravitySpec", "JOINT_NAMES"]
+__all__ = [
+    "MachineSpec",
+    "LinkSpec",
+    "InertiaSpec",
+    "BucketSpec",
+    "StateSpec",
+    "GravitySpec",
+    "JOINT_NAMES",
+]
 
 JOINT_NAMES = {3: ("boom", "arm", "bucket"), 4: ("swing", "boom", "arm", "bucket")}
 
@@ -65,7 +73,6 @@ class LinkSpec(StrictModel):
         if any(math.isnan(x) for x in v) or not v[0] < v[1]:
             raise ValueError(f"expected [lower, upper] with lower < upper (degrees); got {v}")
         return v
-
 
 
 class BucketSpec(StrictModel):

@@ -12,6 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
+from backhoe.hydraulics.geometry import four_bar_joint
+from backhoe.kinematics import digging_plane, frame_transforms
+from backhoe.report.cycle import CYLINDER_NAMES
+
 __all__ = ["write_figures", "machine_points"]
 
 _JOINT_COLORS = ("tab:purple", "tab:red", "tab:blue", "tab:green")
@@ -51,7 +55,6 @@ def machine_points(machine, q) -> dict:
     ``C`` (the bucket four-bar), ``brackets`` (N, b, 2, 2) joining off-axis pins to their link and
     ``shell`` (N, m, 2), a schematic bucket outline.
     """
-    from backhoe.kinematics import frame_transforms
 
     q = np.atleast_2d(np.asarray(q, dtype=float))
     k = machine.n - 3
@@ -64,7 +67,6 @@ def machine_points(machine, q) -> dict:
     hyd = machine.hydraulics
     if hyd is None:
         return out
-    from backhoe.hydraulics.geometry import four_bar_joint
 
     theta4 = q[:, k + 2] + machine.theta_offset[k + 2]
     K, _, _, C = four_bar_joint(machine, theta4)
@@ -197,7 +199,6 @@ def _machine_limits(P, tip, pad=0.15):
 
 
 def _plane_tip(machine, result):
-    from backhoe.kinematics import digging_plane
 
     Tp = digging_plane(machine, result.trajectory.q)
     h = np.column_stack([result.tip, np.ones(len(result.tip))])
@@ -288,7 +289,6 @@ def _fig_torques(plt, result, machine):
 
 
 def _fig_cylinders(plt, result, machine):
-    from backhoe.report.cycle import CYLINDER_NAMES
 
     t = result.t
     cyl = result.cylinders
@@ -340,8 +340,6 @@ def _fig_power(plt, result, machine):
         )
     ax.plot(t, result.joint_power / 1e3, color="k", lw=1.2, label="joint power (sum tau qd)")
     if result.cylinders is not None:
-        from backhoe.report.cycle import CYLINDER_NAMES
-
         for i, c in enumerate(CYLINDER_NAMES):
             ax.plot(
                 t,

@@ -17,8 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
+from backhoe.dynamics import api as dyn
 from backhoe.errors import InputError
+from backhoe.hydraulics.geometry import cylinder_kinematics
 from backhoe.report.cycle import CYLINDER_NAMES, _table
+from backhoe.report.cycle_figures import _CYL_COLORS, _JOINT_COLORS, _finish, _plt, save_figures
 
 __all__ = ["sim_json", "write_sim_csv", "sim_summary", "write_sim_figures"]
 
@@ -264,7 +267,6 @@ def _title(fig, machine, what, cycle_name, controller):
 
 
 def _fig_tracking(plt, result, machine, title):
-    from backhoe.report.cycle_figures import _JOINT_COLORS, _finish
 
     t = result.t
     n = machine.n
@@ -292,7 +294,6 @@ def _fig_tracking(plt, result, machine, title):
 
 
 def _fig_joints(plt, result, machine, title):
-    from backhoe.report.cycle_figures import _JOINT_COLORS, _finish
 
     t = result.t
     fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True, constrained_layout=True)
@@ -310,7 +311,6 @@ def _fig_joints(plt, result, machine, title):
 
 
 def _fig_torques(plt, result, machine, title):
-    from backhoe.report.cycle_figures import _JOINT_COLORS, _finish
 
     t = result.t
     n = machine.n
@@ -330,8 +330,6 @@ def _fig_torques(plt, result, machine, title):
 
 
 def _fig_cylinders(plt, result, machine, title):
-    from backhoe.hydraulics.geometry import cylinder_kinematics
-    from backhoe.report.cycle_figures import _CYL_COLORS, _finish
 
     t = result.t
     f = result.cylinder_force / 1e3
@@ -359,7 +357,6 @@ def _fig_cylinders(plt, result, machine, title):
 
 
 def _fig_soil(plt, result, machine, title):
-    from backhoe.report.cycle_figures import _finish
 
     t = result.t
     F = result.soil_force / 1e3
@@ -381,8 +378,6 @@ def _fig_soil(plt, result, machine, title):
 
 
 def _fig_energy(plt, result, machine, title):
-    from backhoe.dynamics import api as dyn
-    from backhoe.report.cycle_figures import _finish
 
     t = result.t
     ok = np.all(np.isfinite(result.q), axis=1) & np.all(np.isfinite(result.qd), axis=1)
@@ -418,7 +413,6 @@ def write_sim_figures(
     met soil (a non-zero soil force or payload). ``progress``, if given, is called as
     ``progress(name)`` after each file; ``cycle_name`` and ``controller`` go into the titles.
     """
-    from backhoe.report.cycle_figures import _plt, save_figures
 
     _single(result, "the figures")
     plt = _plt()

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from backhoe.batching import joint_batches
 from backhoe.dynamics import api as dyn
 from backhoe.dynamics import lagrange
 from backhoe.errors import InputError
@@ -172,13 +173,13 @@ class _Plant:
         if load is not None and self.soil is None:
             from backhoe.kinematics.chain import frames
 
-            ext = ext - dyn._load_torque(self.m, q, load, self.conv)
+            ext = ext - dyn.load_torque_batch(self.m, q, load, self.conv)
             F = frames(self.m, q)[:, self.k, :3, :2] @ load.soil_force_in_plane()
         if self.soil is not None:
             from backhoe.soil.interaction import soil_state
 
             F, rate = soil_state(self.m, q, qd, self.soil, self.soil_model, self.terrain, payload)
-            ext = ext - dyn._load_torque(self.m, q, F, self.conv)
+            ext = ext - dyn.load_torque_batch(self.m, q, F, self.conv)
             mass = self.density * payload
             if np.any(mass > 0):  # the payload: a point mass, M and C qd + G per kilogram
                 M = M + mass[:, None, None] * self.unit_model.mass(th)
@@ -377,7 +378,7 @@ def simulate(
         q0 = ref.q[0]
     if qd0 is None:
         qd0 = np.zeros(n) if ref is None else ref.qd[0]
-    b, single, B = dyn._batches(machine, q0=q0, qd0=qd0)
+    b, single, B = joint_batches(machine, q0=q0, qd0=qd0)
     q, qd = b["q0"].copy(), b["qd0"].copy()
     terrain_obj = None
     soil_obj, soil_batch = _soils(soil)

@@ -22,10 +22,8 @@ from backhoe.soil.models import Soil
 __all__ = ["load_soil", "soil_from_dict", "soil_names", "SoilSpec"]
 
 
-
 class SoilSpec(StrictModel):
     """The fields of a soil file (units in the names; angles in degrees)."""
-
 
     name: str
     description: str = ""

@@ -52,7 +52,7 @@ def _dynamics_source(machine) -> str:
 
 def _generate(machine) -> str:
     sm = lagrange.symbolic_model(machine)
-    vals = {sym: float(lagrange._link_values(machine, i)[key]) for i, key, sym in sm.params}
+    vals = {sym: float(lagrange.link_values(machine, i)[key]) for i, key, sym in sm.params}
     n = machine.n
     sub = {}
     head = []

@@ -1,8 +1,9 @@
-"""Validation and batching of array arguments at the public boundary."""
+"""Validation and batching of array arguments at the public boundary, shared by every layer."""
 
 import numpy as np
 
 from backhoe.errors import InputError
+from backhoe.model.machine import Machine
 
 
 def as_batch(name: str, value, n: int) -> tuple[np.ndarray, bool]:
@@ -44,3 +45,28 @@ def same_length(**batches: np.ndarray) -> int:
 def broadcast_rows(arr: np.ndarray, N: int) -> np.ndarray:
     """Repeat a single-row (1, n) batch to (N, n); leave (N, n) as it is."""
     return np.broadcast_to(arr, (N, arr.shape[1])) if arr.shape[0] != N else arr
+
+
+def check_machine(machine) -> None:
+    if not isinstance(machine, Machine):
+        raise InputError(
+            f"`machine` must be a backhoe Machine (see backhoe.load_machine); got {type(machine).__name__}"
+        )
+
+
+def joint_batches(machine, **arrays):
+    """Validate and broadcast the named (n,) / (N, n) arrays; None passes through."""
+    check_machine(machine)
+    out, single = {}, True
+    for name, value in arrays.items():
+        if value is None:
+            out[name] = None
+            continue
+        arr, s = as_batch(name, value, machine.n)
+        out[name] = arr
+        single = single and s
+    present = {k: v for k, v in out.items() if v is not None}
+    N = same_length(**present)
+    for k, v in present.items():
+        out[k] = np.ascontiguousarray(broadcast_rows(v, N))
+    return out, single, N
