@@ -5,7 +5,7 @@ Every error that bad input can cause is a :class:`BackhoeError`, which subclasse
 what was expected.
 """
 
-__all__ = ["BackhoeError", "MachineFileError", "InputError"]
+__all__ = ["BackhoeError", "MachineFileError", "InputError", "one_line", "short_repr", "short_path"]
 
 
 class BackhoeError(ValueError):
@@ -18,6 +18,36 @@ class MachineFileError(BackhoeError):
 
 class InputError(BackhoeError):
     """An argument to a backhoe function has the wrong shape, type or value."""
+
+
+_REPR_LIMIT = 60
+
+
+def one_line(text: str, limit: int = _REPR_LIMIT) -> str:
+    """`text` with newlines and control characters escaped, cut in the middle to `limit`."""
+    text = str(text).encode("unicode_escape", "backslashreplace").decode("ascii")
+    if len(text) > limit:
+        half = (limit - 3) // 2
+        text = f"{text[:half]}...{text[-half:]}"
+    return text
+
+
+def short_repr(value, limit: int = _REPR_LIMIT) -> str:
+    """A one-line repr of `value` for messages, at most `limit` characters.
+
+    Arrays are shown as lists and long reprs are cut in the middle (``'abc...xyz'``), so that a
+    message never echoes a whole file, a multi-line numpy array or a control character.
+    """
+    try:
+        text = repr(value.tolist()) if hasattr(value, "tolist") else repr(value)
+    except Exception:  # a hostile __repr__ must not turn a clean error into a traceback
+        text = f"<{type(value).__name__}>"
+    return one_line(text, limit)
+
+
+def short_path(path, limit: int = _REPR_LIMIT) -> str:
+    """A path for messages: one line, shortened in the middle (unquoted)."""
+    return one_line(path, limit)
 
 
 # the first word of pydantic's names for union members and validators, which are not file fields
@@ -37,8 +67,8 @@ def validation_message(err, source: str) -> str:
             continue
         loc += f"[{part}]" if isinstance(part, int) else (f".{part}" if loc else str(part))
     if e["type"] == "missing":
-        return f"{source}: `{loc}` is missing; it must be given"
+        return f"{source}: `{one_line(loc, 120)}` is missing; it must be given"
     if e["type"] == "extra_forbidden":
-        return f"{source}: `{loc}` is not a known field"
+        return f"{source}: `{one_line(loc, 120)}` is not a known field"
     msg = e["msg"].removeprefix("Value error, ")
-    return f"{source}: `{loc}` = {e.get('input')!r}: {msg}"
+    return f"{source}: `{one_line(loc, 120)}` = {short_repr(e.get('input'))}: {one_line(msg, 200)}"

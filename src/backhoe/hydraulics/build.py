@@ -129,6 +129,12 @@ def attach_hydraulics(machine, spec: HydraulicsSpec, source: str):
         raise MachineFileError(
             f"{source}: hydraulics need a planar boom, arm and bucket (alpha = 0)"
         )
+    bucket_length = float(machine.a[-1])
+    if not spec.tooth_length < bucket_length:
+        raise MachineFileError(
+            f"{source}: `hydraulics.tooth_length` = {spec.tooth_length}: expected less than the "
+            f"bucket's pivot-to-tip length links[{machine.n - 1}].a = {bucket_length} m"
+        )
     cylinders = tuple(
         _cylinder(name, j, getattr(spec, name), source) for j, name in enumerate(CYLINDER_NAMES)
     )

@@ -20,15 +20,24 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field
 
-from backhoe.model.base import Finite, StrictModel
+from backhoe.model.base import StrictModel
 
 __all__ = ["Cylinder", "FourBar", "Hydraulics", "HydraulicsSpec", "CYLINDER_NAMES", "BODIES"]
 
 CYLINDER_NAMES = ("boom", "arm", "bucket")
 BODIES = ("base", "boom", "arm", "bucket")
 
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
-Point = Annotated[list[Finite], Field(min_length=2, max_length=2)]
+# Plausible ranges, which also keep forces (p A) and pressures (F / A) far from overflow.
+# ISO 3320 standardises bores of 8 to 500 mm and rods of 4 to 360 mm; we allow 1 mm to 2 m.
+# Excavator circuits relieve at 20-40 MPa; we allow 0.1 to 100 MPa.
+MIN_BORE, MAX_BORE = 1e-3, 2.0  # m, bore and rod diameter
+MIN_PRESSURE_MPA, MAX_PRESSURE_MPA = 0.1, 100.0
+MAX_LENGTH = 100.0  # m, pin-to-pin lengths, link lengths and pin coordinates
+
+Positive = Annotated[float, Field(gt=0, le=MAX_LENGTH, allow_inf_nan=False)]
+Diameter = Annotated[float, Field(ge=MIN_BORE, le=MAX_BORE, allow_inf_nan=False)]
+Coordinate = Annotated[float, Field(ge=-MAX_LENGTH, le=MAX_LENGTH, allow_inf_nan=False)]
+Point = Annotated[list[Coordinate], Field(min_length=2, max_length=2)]
 
 
 class PinSpec(StrictModel):
@@ -37,14 +46,18 @@ class PinSpec(StrictModel):
 
 
 class CylinderSpec(StrictModel):
-    count: Annotated[int, Field(ge=1)] = Field(description="cylinders side by side in the circuit")
+    count: Annotated[int, Field(ge=1, le=100)] = Field(
+        description="cylinders side by side in the circuit"
+    )
     cap_end: PinSpec
     rod_end: PinSpec
-    bore: Positive = Field(description="piston diameter D [m]")
-    rod_diameter: Positive = Field(description="rod diameter d [m]")
+    bore: Diameter = Field(description="piston diameter D [m]")
+    rod_diameter: Diameter = Field(description="rod diameter d [m]")
     length_min: Positive = Field(description="pin-to-pin length fully retracted [m]")
     length_max: Positive = Field(description="pin-to-pin length fully extended [m]")
-    relief_pressure_mpa: Positive = Field(description="circuit relief pressure [MPa]")
+    relief_pressure_mpa: Annotated[
+        float, Field(ge=MIN_PRESSURE_MPA, le=MAX_PRESSURE_MPA, allow_inf_nan=False)
+    ] = Field(description="circuit relief pressure [MPa]")
 
 
 class FourBarSpec(StrictModel):
@@ -67,7 +80,7 @@ class HydraulicsSpec(StrictModel):
     arm: CylinderSpec
     bucket: CylinderSpec
     linkage: FourBarSpec
-    tooth_length: Annotated[float, Field(ge=0, allow_inf_nan=False)] = Field(
+    tooth_length: Annotated[float, Field(ge=0, le=MAX_LENGTH, allow_inf_nan=False)] = Field(
         description="bucket tooth length [m]: the lip (cutting edge) is this far inside the tip"
     )
 

@@ -641,6 +641,34 @@ def soil_force(
     >>> r.force.round(-1).tolist()
     [0.0, 3970.0]
     """
+    # soils near phi = pi/2 or huge depths can overflow; that is checked below, not warned
+    with np.errstate(all="ignore"):
+        res = _soil_force(
+            model, soil, depth, width, rake_angle, surcharge=surcharge, speed=speed, bucket=bucket
+        )
+    for name in ("force", "horizontal", "vertical"):
+        value = getattr(res, name)
+        bad = ~np.isfinite(value)
+        if bad.any():
+            _, at = _first(bad, value)
+            raise InputError(
+                f"soil_force: model '{model}' gives a {name} force that is not finite{at} "
+                f"(overflow): the soil or the cut is outside the model's numerical range"
+            )
+    return res
+
+
+def _soil_force(
+    model: str,
+    soil,
+    depth,
+    width: float,
+    rake_angle,
+    *,
+    surcharge: float = 0.0,
+    speed=None,
+    bucket: BucketGeometry | None = None,
+) -> SoilForceResult:
     if model not in MODELS:
         raise InputError(f"`model` must be one of {MODELS}; got {model!r}")
     if speed is not None:

@@ -22,29 +22,38 @@ from backhoe.soil.models import Soil
 __all__ = ["load_soil", "soil_from_dict", "soil_names", "SoilSpec"]
 
 
+# Plausible ranges: rock weighs ~27 kN/m^3 and strong rock has a strength ~1e8 Pa; soils have
+# friction angles up to ~45 deg (dense gravel), and above ~60 deg Balovnev's coefficient
+# A(phi) grows without bound (5e82 N for a 0.2 m cut at 89 deg), so files stop at 60 deg.
+MAX_UNIT_WEIGHT = 1e6  # N/m^3
+MAX_STRESS = 1e9  # Pa, cohesion and adhesion
+MAX_FRICTION_DEG = 60.0
+MAX_BLOW_COUNT = 1e4
+
+
 class SoilSpec(StrictModel):
     """The fields of a soil file (units in the names; angles in degrees)."""
 
     name: str
     description: str = ""
-    unit_weight_N_m3: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(
-        description="unit weight gamma [N/m^3]"
+    unit_weight_N_m3: Annotated[float, Field(gt=0, le=MAX_UNIT_WEIGHT, allow_inf_nan=False)] = (
+        Field(description="unit weight gamma [N/m^3]")
     )
-    cohesion_Pa: Annotated[float, Field(ge=0, allow_inf_nan=False)] = Field(
+    cohesion_Pa: Annotated[float, Field(ge=0, le=MAX_STRESS, allow_inf_nan=False)] = Field(
         description="cohesion c [Pa]"
     )
-    adhesion_Pa: Annotated[float, Field(ge=0, allow_inf_nan=False)] = Field(
+    adhesion_Pa: Annotated[float, Field(ge=0, le=MAX_STRESS, allow_inf_nan=False)] = Field(
         description="soil-tool adhesion c_a [Pa]"
     )
-    phi_deg: Annotated[float, Field(ge=0, lt=90, allow_inf_nan=False)] = Field(
+    phi_deg: Annotated[float, Field(ge=0, le=MAX_FRICTION_DEG, allow_inf_nan=False)] = Field(
         description="internal friction angle [deg]"
     )
-    delta_deg: Annotated[float, Field(ge=0, lt=90, allow_inf_nan=False)] = Field(
+    delta_deg: Annotated[float, Field(ge=0, le=MAX_FRICTION_DEG, allow_inf_nan=False)] = Field(
         description="soil-tool friction angle [deg]"
     )
-    dornii_blow_count: Annotated[float, Field(gt=0, allow_inf_nan=False)] | None = Field(
-        default=None, description="DorNII blow count C [-] (Zelenin model)"
-    )
+    dornii_blow_count: (
+        Annotated[float, Field(gt=0, le=MAX_BLOW_COUNT, allow_inf_nan=False)] | None
+    ) = Field(default=None, description="DorNII blow count C [-] (Zelenin model)")
     sources: dict[str, str] = {}
 
 
