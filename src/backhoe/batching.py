@@ -2,21 +2,22 @@
 
 import numpy as np
 
-from backhoe.errors import InputError
+from backhoe.errors import InputError, short_repr
 from backhoe.model.machine import Machine
+
+# the largest magnitude of a joint quantity (rad, rad/s, rad/s^2, N m) taken: with the machine
+# files' bounds (1e10 kg m^2, 100 m) no product of the dynamics can overflow below it
+MAX_MAGNITUDE = 1e12
 
 
 def as_batch(name: str, value, n: int) -> tuple[np.ndarray, bool]:
-    """Return `value` as a float array of shape (N, n) and whether it was a single (n,) vector.
+    """Return `value` as a float array of shape (N, n), N >= 1, and whether it was a single
+    (n,) vector.
 
-    Raises InputError when the shape is not (n,) or (N, n) or a value is NaN or infinite.
+    Raises InputError when `value` is None, a boolean, complex, not numeric, not of shape (n,)
+    or (N, n), empty, or has a value that is NaN, infinite or beyond +-MAX_MAGNITUDE.
     """
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(
-            f"`{name}` must be numeric with shape ({n},) or (N, {n}); got {value!r}"
-        ) from None
+    arr = _real_array(name, value, n)
     if arr.ndim == 1 and arr.shape[0] == n:
         single = True
         arr = arr[None, :]
@@ -24,10 +25,33 @@ def as_batch(name: str, value, n: int) -> tuple[np.ndarray, bool]:
         single = False
     else:
         raise InputError(f"`{name}` must have shape ({n},) or (N, {n}); got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        bad = arr[~np.isfinite(arr)][0]
-        raise InputError(f"`{name}` must be finite; got {bad}")
+    if arr.shape[0] == 0:
+        raise InputError(f"`{name}` must not be empty: shape (N, {n}) with N >= 1; got {arr.shape}")
+    bad = ~np.isfinite(arr) | (np.abs(arr) > MAX_MAGNITUDE)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        v = arr[row, col]
+        at = f" at index {col}" if single else f" at index ({row}, {col})"
+        if np.isfinite(v):
+            raise InputError(f"`{name}` must be within +-{MAX_MAGNITUDE:g}; got {v}{at}")
+        raise InputError(f"`{name}` must be finite; got {v}{at}")
     return arr, single
+
+
+def _real_array(name: str, value, n: int) -> np.ndarray:
+    """`value` as a float ndarray; InputError for None, booleans, complex, strings, objects."""
+    expected = f"`{name}` must be real numbers with shape ({n},) or (N, {n})"
+    if value is None or isinstance(value, (str, bytes)):
+        raise InputError(f"{expected}; got {short_repr(value)}")
+    try:
+        raw = np.asarray(value)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"{expected}; got {short_repr(value)}") from None
+    if raw.dtype.kind not in "iuf":
+        kinds = {"b": "booleans", "c": "complex numbers", "O": "objects or ragged rows"}
+        got = kinds.get(raw.dtype.kind, f"dtype {raw.dtype}")
+        raise InputError(f"{expected}; got {got}: {short_repr(value)}")
+    return raw.astype(float)
 
 
 def same_length(**batches: np.ndarray) -> int:
