@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from pathlib import Path
@@ -11,15 +12,71 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from backhoe.errors import InputError
+from backhoe.errors import InputError, one_line
+from backhoe.model.base import MAX_FORCE
 from backhoe.model.loads import ResistiveForce
 
-__all__ = ["Parser", "floats", "pose", "table", "out_dir", "progress"]
+__all__ = [
+    "Parser",
+    "floats",
+    "joint_angles",
+    "wrap_deg",
+    "dumps",
+    "pose",
+    "table",
+    "out_dir",
+    "progress",
+]
 
 
 class Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, status 2, no usage dump
-        self.exit(2, f"backhoe: error: {message}\n")
+    def error(self, message):  # one line, status 2, no usage dump, no echo of a huge argument
+        self.exit(2, f"backhoe: error: {one_line(message, 300)}\n")
+
+
+def dumps(obj) -> str:
+    """`obj` as indented JSON; InputError naming the first value that is NaN or infinite, so
+    that the output is always valid JSON (no NaN, no Infinity)."""
+    _check_finite(obj, "")
+    return json.dumps(obj, indent=2, allow_nan=False)
+
+
+def _check_finite(obj, where: str) -> None:
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            _check_finite(v, f"{where}.{k}" if where else str(k))
+    elif isinstance(obj, (list, tuple)):
+        for i, v in enumerate(obj):
+            _check_finite(v, f"{where}[{i}]")
+    elif isinstance(obj, float) and not math.isfinite(obj):
+        raise InputError(
+            f"result `{where}` is {obj}: the inputs are outside the range where it is finite"
+        )
+
+
+def wrap_deg(angle_deg: float) -> float:
+    """An orientation angle [deg] wrapped into (-180, 180], the one rule for printed angles
+    (joint coordinates are printed as they are: their range is set by the joint's limits)."""
+    wrapped = math.remainder(angle_deg, 360.0)  # in [-180, 180]
+    return 180.0 if wrapped == -180.0 else wrapped
+
+
+def joint_angles(name: str, values, machine, deg: bool) -> np.ndarray:
+    """`--q` values as joint angles [rad]. Without `--deg`, a value beyond both a full turn and
+    the joint's limits is taken for degrees given by mistake: an error naming `--deg`."""
+    q = floats(name, values, machine.n, machine.name, machine.joint_names)
+    if deg:
+        return np.radians(q)
+    reach = np.maximum(2 * np.pi, np.abs(machine.q_limits).max(axis=1)) + 1e-9
+    far = np.flatnonzero(np.abs(q) > reach)
+    if far.size:
+        i = far[0]
+        raise InputError(
+            f"`--{name}` value {values[i]:g} for the {machine.joint_names[i]} is more than a turn "
+            f"(2 pi rad) and outside its limits {np.round(machine.q_limits[i], 4).tolist()} rad; "
+            "angles are in radians: add `--deg` if they are in degrees"
+        )
+    return q
 
 
 def floats(name: str, values, n: int, machine_name: str, joints) -> np.ndarray:
@@ -84,10 +141,10 @@ def pose(args, machine):
     elif by_hand:
         n, names = machine.n, machine.joint_names
         scale = math.pi / 180 if args.deg else 1.0
-        q = floats("q", args.q or [], n, machine.name, names) * scale
+        q = joint_angles("q", args.q or [], machine, args.deg)
         qd = floats("qd", args.qd or [0.0] * n, n, machine.name, names) * scale
         qdd = floats("qdd", args.qdd or [0.0] * n, n, machine.name, names) * scale
-        label = "by hand"
+        label = "by hand"  # the JSON `state`; the table's header says "the pose given by --q"
     else:
         raise InputError("state a pose: `--state NAME` or `--q ...` (see `backhoe torques --help`)")
     if args.no_load:
@@ -95,6 +152,11 @@ def pose(args, machine):
     if args.force is not None:
         if args.digging_angle is None or args.split_angle is None:
             raise InputError("`--force` needs `--digging-angle` and `--split-angle` (degrees)")
+        if not 0 <= args.force <= MAX_FORCE:
+            raise InputError(f"`--force` must be in [0, {MAX_FORCE:g}] N; got {args.force}")
+        for flag, v in (("digging-angle", args.digging_angle), ("split-angle", args.split_angle)):
+            if not abs(v) <= 720:
+                raise InputError(f"`--{flag}` must be in [-720, 720] deg; got {v}")
         load = ResistiveForce(
             force=args.force,
             digging_angle=math.radians(args.digging_angle),

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
 
 from backhoe import dynamics, kinematics
-from backhoe.cli.common import floats, pose, table
+from backhoe.cli.common import dumps, joint_angles, pose, table, wrap_deg
 from backhoe.cli.hydraulics import cylinder_dict, cylinder_table
 from backhoe.errors import InputError
 from backhoe.machines import load_machine
@@ -21,9 +20,9 @@ def cmd_torques(args) -> int:
     terms = dynamics.torque_terms(
         machine, q, qd, qdd, load=load, method=args.method, conventions=args.conventions
     )
-    d = terms.as_dict()
+    d = {k: [float(x) for x in v] for k, v in terms.as_dict().items()}
     if args.json:
-        out = {k: [float(x) for x in v] for k, v in d.items()}
+        out = dict(d)
         out.update(
             machine=machine.name,
             joints=list(machine.joint_names),
@@ -50,10 +49,12 @@ def cmd_torques(args) -> int:
             }
         if args.cylinders:
             out["cylinders"] = cylinder_dict(machine, q, qd, qdd, terms.tau)
-        print(json.dumps(out, indent=2))
+        print(dumps(out))
         return 0
+    at = f"state '{label}'" if args.state else "the pose given by --q/--qd/--qdd"
+    dumps(d)  # the table, too, only of finite values
     print(
-        f"Joint torques of '{machine.name}' at {label}: method {args.method}, "
+        f"Joint torques of '{machine.name}' at {at}: method {args.method}, "
         f"conventions {args.conventions}"
     )
     header = ["joint", "q [deg]", "tau [N m]", "inertia", "coriolis", "gravity", "load"]
@@ -85,9 +86,7 @@ def cmd_latex(args) -> int:
 
 def cmd_kinematics(args) -> int:
     machine = load_machine(args.machine)
-    q = floats("q", args.q, machine.n, machine.name, machine.joint_names)
-    if args.deg:
-        q = np.radians(q)
+    q = joint_angles("q", args.q, machine, args.deg)
     T = kinematics.frame_transforms(machine, q)
     tip = T[-1, :3, 3]
     out = {
@@ -95,16 +94,18 @@ def cmd_kinematics(args) -> int:
         "q": q.tolist(),
         "frame_origins": T[:, :3, 3].tolist(),
         "tip": tip.tolist(),
-        "bucket_angle_deg": math.degrees(float(kinematics.bucket_angle(machine, q))),
+        # an orientation, printed in (-180, 180] as `ik --bucket-angle` takes it
+        "bucket_angle_deg": wrap_deg(math.degrees(float(kinematics.bucket_angle(machine, q)))),
         "units": {"q": "rad", "frame_origins": "m", "tip": "m"},
     }
+    text = dumps(out)
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(text)
     else:
         print(f"Frame origins of '{machine.name}' in the base frame [m]:")
         rows = [[f"{{{i}}}", *(f"{x:.5f}" for x in o)] for i, o in enumerate(out["frame_origins"])]
         print(table(["frame", "x", "y", "z"], rows))
-        print(f"bucket angle {out['bucket_angle_deg']:.4f} deg")
+        print(f"bucket angle {out['bucket_angle_deg']:.4f} deg, in (-180, 180]")
     return 0
 
 
@@ -116,18 +117,20 @@ def cmd_ik(args) -> int:
     res = kinematics.inverse_kinematics(
         machine, tip, math.radians(args.bucket_angle), branch=args.branch
     )
-    out = {
-        "success": bool(res.success),
+    solved = bool(res.success) and bool(np.all(np.isfinite(res.q)))
+    out = {  # no answer is null, never NaN
+        "success": solved,
         "message": res.message,
-        "q": [float(x) for x in res.q],
-        "q_deg": [float(math.degrees(x)) for x in res.q],
+        "q": [float(x) for x in res.q] if solved else None,
+        "q_deg": [float(math.degrees(x)) for x in res.q] if solved else None,
     }
-    print(
-        json.dumps(out, indent=2)
-        if args.json
-        else f"{res.message}: q = {np.round(out['q_deg'], 4).tolist()} deg"
-    )
-    return 0 if res.success else 1
+    if args.json:
+        print(dumps(out))
+    elif solved:
+        print(f"{res.message}: q = {np.round(out['q_deg'], 4).tolist()} deg")
+    else:
+        print(f"{res.message}: no joint angles")
+    return 0 if solved else 1
 
 
 def add_parsers(sub) -> None:

@@ -8,7 +8,10 @@ command group adds its subcommands (``add_parsers``).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+
+import numpy as np
 
 from backhoe.cli import cycles, dynamics, hydraulics, simulate, soil
 from backhoe.cli.common import Parser
@@ -23,13 +26,36 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+# the status of a process killed by SIGPIPE, as `yes | head -1` leaves `yes`
+_EXIT_BROKEN_PIPE = 128 + 13
+
+
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    """Run one command; bad input is one line on stderr and status 2.
+
+    Floating-point warnings are silenced: every value a command prints is checked to be finite
+    (``cli.common.dumps``, ``soil_force``) and a non-finite one is a one-line error instead.
+    When the reader of stdout goes away (``backhoe ... | head``), it exits quietly.
+    """
     try:
-        return args.func(args)
+        with np.errstate(all="ignore"):
+            args = build_parser().parse_args(argv)
+            return args.func(args)
     except BackhoeError as err:
         print(f"backhoe: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        _silence_stdout()
+        return _EXIT_BROKEN_PIPE
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that flushing at exit does not raise again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # stdout is not a file (captured in tests)
+        pass
 
 
 if __name__ == "__main__":

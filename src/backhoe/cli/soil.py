@@ -3,17 +3,20 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 
 from backhoe import soil as soil_mod
-from backhoe.cli.common import table
+from backhoe.cli.common import dumps, table
 from backhoe.errors import InputError
 from backhoe.machines import load_machine
 from backhoe.soil.models import BucketGeometry
 
 
 def cmd_soil(args) -> int:
+    # the library gives no force above the surface (a tool leaving the ground); a single cut
+    # asked for at a negative depth is a slip of the sign
+    if not args.depth >= 0:
+        raise InputError(f"`--depth` must be >= 0 m (below the surface); got {args.depth}")
     rake = math.radians(args.rake)
     bucket = None
     if args.model == "constant":
@@ -49,8 +52,9 @@ def cmd_soil(args) -> int:
         "units": {"force": "N", "horizontal": "N", "vertical": "N (up)", "failure_angle": "deg",
                   "depth": "m", "width": "m", "rake": "deg", "surcharge": "Pa"},
     }  # fmt: skip
+    text = dumps(out)
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(text)
         return 0
     print(
         f"{args.model} soil force at depth {args.depth} m, width {args.width} m, rake {args.rake} deg:"
