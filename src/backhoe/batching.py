@@ -79,18 +79,15 @@ def check_machine(machine) -> None:
 
 
 def joint_batches(machine, **arrays):
-    """Validate and broadcast the named (n,) / (N, n) arrays; None passes through."""
+    """Validate and broadcast the named (n,) / (N, n) arrays (None is an error, as any
+    non-numeric value: callers replace an omitted optional array before)."""
     check_machine(machine)
     out, single = {}, True
     for name, value in arrays.items():
-        if value is None:
-            out[name] = None
-            continue
         arr, s = as_batch(name, value, machine.n)
         out[name] = arr
         single = single and s
-    present = {k: v for k, v in out.items() if v is not None}
-    N = same_length(**present)
-    for k, v in present.items():
+    N = same_length(**out)
+    for k, v in out.items():
         out[k] = np.ascontiguousarray(broadcast_rows(v, N))
     return out, single, N

@@ -71,4 +71,6 @@ def validation_message(err, source: str) -> str:
     if e["type"] == "extra_forbidden":
         return f"{source}: `{one_line(loc, 120)}` is not a known field"
     msg = e["msg"].removeprefix("Value error, ")
+    if not loc:  # a check across fields: the message names them; the input is the whole file
+        return f"{source}: {one_line(msg, 200)}"
     return f"{source}: `{one_line(loc, 120)}` = {short_repr(e.get('input'))}: {one_line(msg, 200)}"

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from backhoe.errors import InputError, one_line
+from backhoe.errors import InputError, one_line, short_repr
 from backhoe.model.base import MAX_FORCE
 from backhoe.model.loads import ResistiveForce
 
@@ -103,7 +103,9 @@ def out_dir(path):
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise InputError(f"`--out` {str(out)!r} cannot be created ({err.strerror})") from None
+        raise InputError(
+            f"`--out` {short_repr(str(out))} cannot be created ({err.strerror})"
+        ) from None
     return out
 
 

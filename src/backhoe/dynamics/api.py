@@ -19,9 +19,10 @@ from backhoe.batching import check_machine, joint_batches
 from backhoe.dynamics import lagrange, paper
 from backhoe.dynamics.conventions import Conventions, get_conventions
 from backhoe.dynamics.newton_euler import rnea
-from backhoe.errors import InputError
+from backhoe.errors import InputError, short_repr
 from backhoe.kinematics.chain import frames, jacobian_from_frames, planar_start
 from backhoe.kinematics.forward import com_positions
+from backhoe.model.base import MAX_FORCE
 from backhoe.model.loads import ResistiveForce
 from backhoe.model.machine import Machine
 
@@ -128,17 +129,20 @@ def load_torque_batch(machine, q, load, conv: Conventions) -> np.ndarray:
         J = jacobian_from_frames(T)[:, :3, :]
         return -np.einsum("nki,nk->ni", J, force)
     try:
+        if isinstance(load, (bool, str, bytes)):
+            raise TypeError
         arr = np.asarray(load, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(
-            f"`load` must be a ResistiveForce or a tip force of shape (3,) or (N, 3) [N]; got {load!r}"
+            "`load` must be a ResistiveForce or a tip force of shape (3,) or (N, 3) [N]; got "
+            f"{short_repr(load)}"
         ) from None
     if arr.shape == (3,):
         arr = np.broadcast_to(arr, (N, 3))
     if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] not in (1, N):
         raise InputError(f"`load` as a tip force must have shape (3,) or ({N}, 3); got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InputError("`load` must be finite")
+    if not np.all(np.isfinite(arr)) or np.any(np.abs(arr) > MAX_FORCE):
+        raise InputError(f"`load` as a tip force must be finite and within +-{MAX_FORCE:g} N")
     arr = np.broadcast_to(arr, (N, 3))
     J = jacobian_from_frames(frames(machine, q))[:, :3, :]
     return -np.einsum("nki,nk->ni", J, arr)

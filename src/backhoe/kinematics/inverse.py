@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from backhoe.batching import as_batch
-from backhoe.errors import InputError
+from backhoe.batching import MAX_MAGNITUDE, as_batch
+from backhoe.errors import InputError, short_repr
 from backhoe.kinematics.chain import planar_start
 from backhoe.model.machine import Machine
 
@@ -50,6 +50,28 @@ def _check_planar(machine: Machine) -> None:
         )
     if np.any(np.cos(machine.alpha[k:]) < 0):
         raise InputError("inverse_kinematics supports alpha = 0 for boom, arm and bucket links")
+
+
+def _bucket_angles(bucket_angle, N: int) -> np.ndarray:
+    """`bucket_angle` as (N,) finite angles [rad]: a scalar, or one per tip."""
+    try:
+        vals = np.atleast_1d(np.asarray(bucket_angle))
+        if bucket_angle is None or vals.dtype.kind not in "iuf":
+            raise TypeError
+        phi = np.broadcast_to(vals.astype(float).ravel(), (N,)) if vals.ndim == 1 else None
+    except (TypeError, ValueError):
+        phi = None
+    if phi is None:
+        raise InputError(
+            f"`bucket_angle` must be a real number or one per tip, shape ({N},) [rad]; got "
+            f"{short_repr(bucket_angle)}"
+        )
+    bad = ~np.isfinite(phi) | (np.abs(phi) > MAX_MAGNITUDE)
+    if bad.any():
+        raise InputError(
+            f"`bucket_angle` must be finite and within +-{MAX_MAGNITUDE:g} rad; got {phi[bad][0]}"
+        )
+    return phi
 
 
 def _wrap_into(theta: float, lo: float, hi: float) -> float | None:
@@ -133,12 +155,10 @@ def inverse_kinematics(machine: Machine, tip, bucket_angle, branch: str = "elbow
         reported with success False and the reason; it does not raise.
     """
     if branch not in BRANCHES:
-        raise InputError(f"`branch` must be one of {BRANCHES}; got {branch!r}")
+        raise InputError(f"`branch` must be one of {BRANCHES}; got {short_repr(branch)}")
     _check_planar(machine)
     p, single = as_batch("tip", tip, 3)
-    phi = np.broadcast_to(np.asarray(bucket_angle, dtype=float), (p.shape[0],))
-    if not np.all(np.isfinite(phi)):
-        raise InputError(f"`bucket_angle` must be finite; got {bucket_angle}")
+    phi = _bucket_angles(bucket_angle, p.shape[0])
     n, k = machine.n, planar_start(machine)
     zc = float(np.sum(machine.d[k:]))  # the planar links' offset along z of the digging plane
     q = np.full((p.shape[0], n), np.nan)

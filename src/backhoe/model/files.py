@@ -90,7 +90,7 @@ def read_toml(name_or_path, folder, *, kind: str, builtin: str, label: str, erro
         source = f"{label} '{name_or_path}'"
         raw = folder.joinpath(f"{name_or_path}.toml").read_text(encoding="utf-8")
     else:
-        source = short_path(os.fspath(name_or_path))
+        source = short_path(os.fspath(name_or_path)) or "''"
         raw = _read_path(Path(name_or_path), source, kind, builtin, names, error)
     try:
         return tomllib.loads(raw), source

@@ -23,11 +23,17 @@ from typing import Literal
 
 import numpy as np
 
-from backhoe.errors import InputError
+from backhoe.errors import InputError, short_repr
+from backhoe.model.base import MAX_FORCE
 
 __all__ = ["ResistiveForce", "LOAD_FORMS"]
 
 LOAD_FORMS = ("jacobian", "paper")
+
+
+def _is_real(v) -> bool:
+    """A real scalar (not None, a boolean, a string, complex or an array)."""
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
 
 
 @dataclass(frozen=True)
@@ -54,13 +60,19 @@ class ResistiveForce:
     def __post_init__(self):
         for name in ("force", "digging_angle", "split_angle"):
             v = getattr(self, name)
-            if not np.isfinite(v):
-                raise InputError(f"ResistiveForce `{name}` must be finite; got {v}")
-        if self.force < 0:
-            raise InputError(f"ResistiveForce `force` must be >= 0 N; got {self.force}")
+            if not _is_real(v):
+                raise InputError(
+                    f"ResistiveForce `{name}` must be a real number; got {short_repr(v)}"
+                )
+            if not np.isfinite(float(v) if abs(v) < 1e308 else np.inf):
+                raise InputError(f"ResistiveForce `{name}` must be finite; got {short_repr(v)}")
+        if not 0 <= self.force <= MAX_FORCE:
+            raise InputError(
+                f"ResistiveForce `force` must be in [0, {MAX_FORCE:g}] N; got {short_repr(self.force)}"
+            )
         if self.form not in (None, *LOAD_FORMS):
             raise InputError(
-                f"ResistiveForce `form` must be one of {LOAD_FORMS} or None; got {self.form!r}"
+                f"ResistiveForce `form` must be one of {LOAD_FORMS} or None; got {short_repr(self.form)}"
             )
 
     def components(self, normal_sign: float = 1.0) -> tuple[float, float]:

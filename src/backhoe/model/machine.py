@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from backhoe.errors import MachineFileError
+from backhoe.errors import MachineFileError, short_repr
 from backhoe.model.hydraulics import Hydraulics
 from backhoe.model.loads import ResistiveForce
 from backhoe.model.spec import JOINT_NAMES, MachineSpec
@@ -110,10 +110,10 @@ class Machine:
 
     def state(self, name: str) -> OperatingPoint:
         """The named operating point; BackhoeError if the machine has none of that name."""
-        if name not in self.states:
+        if not isinstance(name, str) or name not in self.states:
             known = ", ".join(sorted(self.states)) or "none"
             raise MachineFileError(
-                f"state '{name}' is not defined for machine '{self.name}'; expected one of: {known}"
+                f"state {short_repr(name)} is not defined for machine '{self.name}'; expected one of: {known}"
             )
         return self.states[name]
 

@@ -35,7 +35,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from backhoe.errors import InputError
+from backhoe.errors import InputError, short_repr
 from backhoe.model.loads import ResistiveForce
 
 __all__ = [
@@ -57,11 +57,22 @@ KGF = 9.80665  # N per kilogram-force (standard gravity), for Zelenin's kgf form
 _BETA_GRID = 721  # grid points over (0, pi/2) for the FEE failure angle, then parabolic refinement
 
 
+def _is_number(x) -> bool:
+    """A real number: not a boolean, a string, None or complex (which float() would take)."""
+    return isinstance(x, (int, float, np.integer, np.floating)) and not isinstance(
+        x, (bool, np.bool_)
+    )
+
+
 def _finite(owner: str, name: str, value) -> float:
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if not _is_number(value):
+        raise InputError(f"{owner} `{name}` must be a real number; got {short_repr(value)}")
     try:
         v = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{owner} `{name}` must be a real number; got {value!r}") from None
+    except OverflowError:  # an int beyond the float range
+        raise InputError(f"{owner} `{name}` must be finite; got {short_repr(value)}") from None
     if not math.isfinite(v):
         raise InputError(f"{owner} `{name}` must be finite; got {v}")
     return v
@@ -100,20 +111,17 @@ def _finite_array(owner: str, name: str, value) -> np.ndarray:
         raw = np.asarray(value)
     except ValueError:
         raise InputError(
-            f"{owner} `{name}` must be a real number or a rectangular array of them; got {value!r}"
+            f"{owner} `{name}` must be a real number or a rectangular array of them; got "
+            f"{short_repr(value)}"
         ) from None
-    if raw.dtype.kind in "biuf":
+    if raw.dtype.kind in "iuf":
         arr = raw.astype(float)
-    else:  # strings, objects: element by element, naming the first that is not a number
-        items = raw.ravel().tolist()
-        arr = np.empty(len(items))
-        for i, x in enumerate(items):
-            try:
-                arr[i] = float(x)
-            except (TypeError, ValueError):
-                at = _at(np.unravel_index(i, raw.shape))
-                raise InputError(f"{owner} `{name}` must be a real number; got {x!r}{at}") from None
-        arr = arr.reshape(raw.shape)
+    else:  # booleans, strings, objects: name the first element that is not a real number
+        items = np.asarray(value, dtype=object).ravel().tolist()  # the elements as given
+        i = next((i for i, x in enumerate(items) if not _is_number(x)), 0)
+        at = _at(np.unravel_index(i, raw.shape)) if items else ""
+        x = items[i] if items else value
+        raise InputError(f"{owner} `{name}` must be a real number; got {short_repr(x)}{at}")
     if arr.size == 0:
         raise InputError(f"{owner} `{name}` must not be an empty array; got shape {arr.shape}")
     bad = ~np.isfinite(arr)
@@ -556,9 +564,12 @@ def balovnev_A(x, phi, delta):
 
 def _as_float_array(name: str, value) -> np.ndarray:
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"`{name}` must be a real number or array; got {value!r}") from None
+        raw = np.asarray(value)
+    except ValueError:  # ragged
+        raw = np.asarray(None)
+    if value is None or raw.dtype.kind not in "iuf":  # no booleans, strings, complex, objects
+        raise InputError(f"`{name}` must be a real number or array; got {short_repr(value)}")
+    arr = raw.astype(float)
     if not np.all(np.isfinite(arr)):
         bad = arr[~np.isfinite(arr)].ravel()[0]
         raise InputError(f"`{name}` must be finite; got {bad}")
@@ -670,10 +681,10 @@ def _soil_force(
     bucket: BucketGeometry | None = None,
 ) -> SoilForceResult:
     if model not in MODELS:
-        raise InputError(f"`model` must be one of {MODELS}; got {model!r}")
+        raise InputError(f"`model` must be one of {MODELS}; got {short_repr(model)}")
     if speed is not None:
         raise InputError(
-            f"`speed` must be None: model '{model}' is quasi-static (no rate effect); got {speed!r}"
+            f"`speed` must be None: model '{model}' is quasi-static (no rate effect); got {short_repr(speed)}"
         )
     w = _finite("soil_force", "width", width)
     if w <= 0:
