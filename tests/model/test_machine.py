@@ -1,6 +1,7 @@
 """Machine files: the presets load; bad files get one-line errors naming field, value, expectation."""
 
 import copy
+import re
 import tomllib
 from importlib import resources
 
@@ -9,6 +10,7 @@ import pytest
 
 import backhoe
 from backhoe import MachineFileError
+from backhoe.model.files import MAX_TOML_BYTES
 
 
 def preset_dict(name="mini-backhoe"):
@@ -144,3 +146,91 @@ def test_missing_and_malformed_files(tmp_path):
 def test_unknown_state(mini):
     with pytest.raises(MachineFileError, match="state 'nope'.*paper-breakout"):
         mini.state("nope")
+
+
+# ---- strict numbers and physical sanity at load ------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("path", "value", "expected"),
+    [
+        # strict types: a boolean or a numeric string is not a number
+        (("links", 0, "mass"), True, r"`links\[0\]\.mass` = True: Input should be a valid number"),
+        (("links", 0, "a"), "1.3", r"`links\[0\]\.a` = '1\.3': Input should be a valid number"),
+        (("gravity", "vector"), [0, "-9.81", 0], r"`gravity\.vector\[1\]` = '-9\.81'"),
+        (("hydraulics", "boom", "count"), 1.0, r"`hydraulics\.boom\.count` = 1\.0"),
+        # nonsense accepted before
+        (("links", 1, "a"), 0.0, r"links\[1\]\.a \(arm\) = 0\.0: expected a length > 0 m"),
+        (("links", 2, "limits_deg"), [215.0, float("inf")], r"`links\[2\]\.limits_deg\[1\]` = inf"),
+        (("links", 0, "limits_deg"), [-35.0, 1e6], r"less than or equal to 720"),
+        (("links", 0, "mass"), 1e300, r"less than or equal to 1000000"),
+        (("links", 0, "a"), 1e200, r"less than or equal to 100"),
+        (("hydraulics", "boom", "bore"), 1e200, r"`hydraulics\.boom\.bore` = 1e\+200"),
+        (("hydraulics", "boom", "bore"), 1e-300, r"greater than or equal to 0\.001"),
+        (("hydraulics", "arm", "relief_pressure_mpa"), 1e12, r"less than or equal to 100"),
+        (("hydraulics", "arm", "relief_pressure_mpa"), 1e-9, r"greater than or equal to 0\.1"),
+        (
+            ("hydraulics", "tooth_length"),
+            0.6,
+            r"tooth_length` = 0\.6: expected less than the bucket",
+        ),
+        (
+            ("states", "paper-breakout", "q_deg"),
+            [15.0, 100.0, 360.0],
+            r"states\.paper-breakout\.q_deg\[1\] = 100\.0: expected within links\[1\]\.limits_deg",
+        ),
+    ],
+)
+def test_strict_and_plausible_fields(path, value, expected):
+    with pytest.raises(MachineFileError, match=expected) as info:
+        backhoe.machine_from_dict(_mutated(path, value), "test.toml")
+    msg = str(info.value)
+    assert "\n" not in msg and len(msg) < 300 and msg.startswith("test.toml: ")
+
+
+def test_integers_are_numbers():
+    m = backhoe.machine_from_dict(_mutated(("links", 0, "mass"), 52), "test.toml")
+    assert m.mass[0] == 52.0
+
+
+def test_states_within_limits_up_to_whole_turns():
+    # -65 deg is the arm's 295 deg a turn earlier (limits [180, 315] deg): the same pose
+    m = backhoe.machine_from_dict(
+        _mutated(("states", "paper-breakout", "q_deg"), [15.0, -65.0, 360.0]), "test.toml"
+    )
+    assert m.state("paper-breakout").q[1] == pytest.approx(np.radians(-65.0))
+
+
+def test_cross_field_errors_do_not_echo_the_file():
+    # a model-level check (states vs links) used to print the whole file as the "value"
+    with pytest.raises(MachineFileError) as info:
+        backhoe.machine_from_dict(_mutated(("states", "paper-breakout", "q_deg"), []), "t.toml")
+    assert str(info.value) == (
+        "t.toml: states.paper-breakout.q_deg: expected 3 values (one per joint); got 0"
+    )
+
+
+def test_long_values_are_shortened():
+    with pytest.raises(MachineFileError) as info:
+        backhoe.machine_from_dict(_mutated(("links", 0, "mass"), "x\n" * 10_000), "t.toml")
+    msg = str(info.value)
+    assert "\n" not in msg and len(msg) < 200 and "..." in msg
+
+
+def test_unreadable_paths_are_one_line(tmp_path):
+    for path, fragment in [
+        ("/dev/zero", "got a character device"),
+        (str(tmp_path), "got a directory"),
+        ("d/" * 3000, "cannot be read (File name too long)"),
+    ]:
+        with pytest.raises(MachineFileError, match=re.escape(fragment)) as info:
+            backhoe.load_machine(path)
+        assert len(str(info.value)) < 200
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"#" * (MAX_TOML_BYTES + 1))
+    with pytest.raises(MachineFileError, match="must be at most 1048576 bytes"):
+        backhoe.load_machine(big)
+    binary = tmp_path / "bin.toml"
+    binary.write_bytes(bytes(range(256)))
+    with pytest.raises(MachineFileError, match="not UTF-8 text"):
+        backhoe.load_machine(binary)

@@ -587,3 +587,61 @@ def test_batched_model_checks_name_the_bad_soil():
         stack_soils([])
     with pytest.raises(InputError, match=r"`soils\[1\]` must be a Soil; got ConstantResistance"):
         stack_soils([ok, ConstantResistance(1.0, 0.0)])
+
+
+# ---- strict numbers, plausible files, results that stay finite ---------------------------
+
+
+@pytest.mark.parametrize(
+    "change,fragment",
+    [
+        ({"phi_deg": 89.0}, "`phi_deg` = 89.0: Input should be less than or equal to 60"),
+        ({"cohesion_Pa": True}, "`cohesion_Pa` = True: Input should be a valid number"),
+        ({"unit_weight_N_m3": "15000"}, "`unit_weight_N_m3` = '15000': Input should be a valid"),
+        ({"unit_weight_N_m3": 1e300}, "less than or equal to 1000000"),
+    ],
+)
+def test_soil_file_is_strict_and_plausible(change, fragment):
+    with pytest.raises(InputError) as e:
+        soil_from_dict({**good_dict(), **change}, "my.toml")
+    assert fragment in str(e.value) and "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize(
+    "kwargs,fragment",
+    [
+        ({"gamma": True}, "Soil `gamma` must be a real number; got True"),
+        ({"c": "2e4"}, "Soil `c` must be a real number; got '2e4'"),
+        ({"phi": 1j}, "Soil `phi` must be a real number; got 1j"),
+        ({"c_a": [0.0, True]}, "Soil `c_a` must be a real number; got True at index 1"),
+        ({"gamma": 10**400}, "Soil `gamma` must be finite"),
+    ],
+)
+def test_soil_takes_no_booleans_or_strings(kwargs, fragment):
+    args = {"gamma": 15e3, "c": 0.0, "c_a": 0.0, "phi": 0.6, "delta": 0.3, **kwargs}
+    with pytest.raises(InputError) as e:
+        Soil(**args)
+    assert fragment in str(e.value) and "\n" not in str(e.value)
+
+
+def test_soil_force_arguments_are_real_numbers():
+    for bad in (True, "0.2", None, 1j, [0.1, "x"]):
+        with pytest.raises(InputError, match="`depth` must be a real number"):
+            soil_force("mckyes", LOAM, bad, 0.6, RAD(45))
+    with pytest.raises(InputError) as e:
+        soil_force("mckyes", LOAM, 0.2, np.zeros((2, 3, 1)), RAD(45))
+    assert "\n" not in str(e.value)  # no multi-line numpy repr
+
+
+def test_balovnev_near_90_degrees_is_an_error_not_infinity():
+    # A(phi) grows like exp(pi tan phi): at 89.9999 deg the force overflows
+    bucket = BucketGeometry(
+        width=0.45, side_plate_length=0.4, side_plate_thickness=0.008, edge_thickness=0.02,
+        edge_angle=RAD(30),
+    )  # fmt: skip
+    steep = Soil(gamma=15e3, c=2e4, c_a=0.0, phi=RAD(89.9999), delta=RAD(10))
+    with pytest.raises(InputError, match="not finite"):
+        soil_force("balovnev", steep, 0.2, 0.45, RAD(45), bucket=bucket)
+    huge = Soil(gamma=1e300, c=1e300, c_a=0.0, phi=RAD(30), delta=RAD(10))
+    with pytest.raises(InputError, match="model 'balovnev' gives a `force` that is not finite"):
+        soil_force("balovnev", huge, 1e300, 0.45, RAD(45), bucket=bucket)

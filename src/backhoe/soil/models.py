@@ -114,7 +114,8 @@ def _finite_array(owner: str, name: str, value) -> np.ndarray:
             f"{owner} `{name}` must be a real number or a rectangular array of them; got "
             f"{short_repr(value)}"
         ) from None
-    if raw.dtype.kind in "iuf":
+    given = raw if isinstance(value, np.ndarray) else np.asarray(value, dtype=object)
+    if raw.dtype.kind in "iuf" and all(map(_is_number, given.ravel().tolist())):
         arr = raw.astype(float)
     else:  # booleans, strings, objects: name the first element that is not a real number
         items = np.asarray(value, dtype=object).ravel().tolist()  # the elements as given
@@ -663,7 +664,7 @@ def soil_force(
         if bad.any():
             _, at = _first(bad, value)
             raise InputError(
-                f"soil_force: model '{model}' gives a {name} force that is not finite{at} "
+                f"soil_force: model '{model}' gives a `{name}` that is not finite{at} "
                 f"(overflow): the soil or the cut is outside the model's numerical range"
             )
     return res
