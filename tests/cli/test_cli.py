@@ -257,3 +257,130 @@ def test_cylinders_without_hydraulics(capsys, tmp_path):
     path.write_text(preset_text().split("\n[hydraulics]")[0])
     code, out, err = run(capsys, "breakout", "--machine", str(path))
     assert code == 2 and "no [hydraulics] section" in err
+
+
+# ---- issue 10: silent slips become errors; bad input is one line -------------------------
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        # degrees without --deg: 295 deg is 47 turns in radians, far beyond the arm's limits
+        (["torques", "--machine", "mini-backhoe", "--q", "15", "295", "360"], "add `--deg`"),
+        (["kinematics", "--machine", "mini-backhoe", "--q", "15", "295", "360"], "add `--deg`"),
+        # a cut above the surface is a sign slip, not 0 N
+        (
+            [
+                "soil",
+                "--model",
+                "mckyes",
+                "--soil",
+                "loam",
+                "--depth",
+                "-0.2",
+                "--width",
+                "0.6",
+                "--rake",
+                "70",
+            ],
+            "`--depth` must be >= 0 m",
+        ),  # fmt: skip
+        (
+            [
+                "torques",
+                "--machine",
+                "mini-backhoe",
+                "--q",
+                "0",
+                "5",
+                "6",
+                "--qd",
+                "1e13",
+                "0",
+                "0",
+            ],
+            "`qd` must be within +-1e+12",
+        ),  # fmt: skip
+        (
+            [
+                "torques",
+                "--machine",
+                "mini-backhoe",
+                "--state",
+                "paper-breakout",
+                "--force",
+                "1e300",
+                "--digging-angle",
+                "75",
+                "--split-angle",
+                "5",
+            ],
+            "`--force` must be in [0, 1e+09] N",
+        ),  # fmt: skip
+        (["torques", "--machine", "/dev/zero", "--q", "0", "0", "0"], "got a character device"),
+        (["kinematics", "--machine", "a" * 5000, "--q", "0", "0", "0"], "File name too long"),
+        (["latex", "--machine", "/tmp"], "got a directory"),
+        (
+            ["ik", "--machine", "mini-backhoe", "--tip", "2", "0", "--bucket-angle", "1e300"],
+            "`bucket_angle` must be finite and within",
+        ),  # fmt: skip
+    ],
+)
+def test_slips_are_one_line_errors(capsys, argv, match):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and out == "" and match in err, err
+    assert err.count("\n") == 1 and len(err) < 400
+
+
+def test_printed_bucket_angle_is_wrapped_like_ik_takes_it(capsys):
+    # Table I pose; README: `backhoe ik ... --bucket-angle -49.53` reaches the same tip
+    argv = ["kinematics", "--machine", "mini-backhoe", "--q", "0.2618", "5.1569", "6.2832"]
+    _, out, _ = run(capsys, *argv, "--json")
+    phi = json.loads(out)["bucket_angle_deg"]
+    total = np.degrees(0.2618 + 5.1569 + 6.2832)  # DH offsets are zero: 670.47 deg
+    assert -180 < phi <= 180 and phi == pytest.approx(total - 720, abs=1e-9)
+    assert round(phi, 2) == -49.53
+    _, out, _ = run(capsys, *argv)
+    assert "bucket angle -49.5305 deg, in (-180, 180]" in out
+
+
+def test_torques_header_names_the_pose(capsys):
+    _, out, _ = run(
+        capsys, "torques", "--machine", "mini-backhoe", "--q", "0.2618", "5.1569", "6.2832"
+    )
+    header = out.splitlines()[0]
+    assert "at the pose given by --q/--qd/--qdd" in header and "by hand" not in header
+    _, out, _ = run(capsys, "torques", "--machine", "mini-backhoe", "--state", "paper-breakout")
+    assert "at state 'paper-breakout'" in out.splitlines()[0]
+
+
+def test_ik_without_solution_has_no_nan(capsys):
+    code, out, err = run(
+        capsys,
+        "ik",
+        "--machine",
+        "mini-backhoe",
+        "--tip",
+        "20",
+        "0",
+        "--bucket-angle",
+        "0",
+        "--json",
+    )
+    assert code == 1 and err == "" and "NaN" not in out
+    d = json.loads(out)
+    assert d["success"] is False and d["q"] is None and "out of reach" in d["message"]
+
+
+def test_strict_machine_file_through_the_cli(capsys, tmp_path):
+    from helpers import preset_text
+
+    for old, new, match in [
+        ("mass = 51.664", "mass = true", "`links[0].mass` = True: Input should be a valid number"),
+        ("mass = 51.664", 'mass = "51.664"', "`links[0].mass` = '51.664'"),
+        ("bore = 0.080", "bore = 1e300", "`hydraulics.boom.bore` = 1e+300"),
+    ]:
+        path = tmp_path / "m.toml"
+        path.write_text(preset_text().replace(old, new, 1))
+        code, out, err = run(capsys, "torques", "--machine", str(path), "--q", "0", "5", "6")
+        assert code == 2 and match in err and err.count("\n") == 1, err
