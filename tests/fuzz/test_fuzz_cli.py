@@ -104,6 +104,47 @@ def argvs(draw):
     return argv
 
 
+NUMBERS = st.one_of(
+    st.sampled_from(
+        [
+            "1e300",
+            "-1e300",
+            "1e200",
+            "1e13",
+            "1e-300",
+            "0",
+            "-0.2",
+            "89.9999",
+            "720",
+            "295",
+            "nan",
+            "inf",
+            "20",
+            "-20",
+        ]
+    ),  # fmt: skip
+    st.floats(allow_nan=True, allow_infinity=True).map(repr),
+)
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
+@st.composite
+def numeric_argvs(draw):
+    """A valid command line with some of its numbers replaced by extreme or odd ones."""
+    argv = BASE[draw(st.sampled_from(sorted(BASE)))].split()
+    slots = [i for i, tok in enumerate(argv) if _is_number(tok)]
+    for i in draw(st.lists(st.sampled_from(slots), min_size=1, max_size=3, unique=True)):
+        argv[i] = draw(NUMBERS)
+    return argv
+
+
 def run(capsys, argv):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -137,6 +178,12 @@ def check_run(argv, code, out, err, caught):
 @FUZZ
 @given(argv=argvs())
 def test_cli_flags(capsys, argv):
+    check_run(argv, *run(capsys, argv))
+
+
+@FUZZ
+@given(argv=numeric_argvs())
+def test_cli_numbers(capsys, argv):
     check_run(argv, *run(capsys, argv))
 
 
