@@ -85,17 +85,26 @@ def _rigid(machine, q, qd, qdd, gravity, method):
 
 
 def load_torque(
-    machine: Machine, q, load, conventions: str | Conventions = "physical"
+    machine: Machine, q, load, *, conventions: str | Conventions = "physical"
 ) -> np.ndarray:
     """Joint torques [N m] the actuators supply to hold a tip load, shape (n,) or (N, n).
 
     Parameters
     ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
     q : array_like, shape (n,) or (N, n)
-        Joint angles [rad].
+        Joint angles [rad] (DH theta = q + theta_offset).
     load : ResistiveForce, array_like of shape (3,) or (N, 3), or None
-        A :class:`~backhoe.loads.ResistiveForce`, or the force of the soil on the bucket tip
-        in the base frame [N] (mapped by ``-J^T F``).
+        Tip load: a :class:`~backhoe.ResistiveForce`, or the force of the soil on the bucket
+        tip in the base frame [N] (mapped by ``-J^T F``); None for no load.
+    conventions : {"physical", "paper"} or Conventions
+        How the equations are read (:mod:`backhoe.dynamics.conventions`).
+
+    Returns
+    -------
+    ndarray, shape (n,) or (N, n)
+        Joint torques [N m]; zero for ``load=None``.
     """
     qs, single, N = joint_batches(machine, q=q)
     tau = load_torque_batch(machine, qs["q"], load, get_conventions(conventions))
@@ -173,13 +182,35 @@ def torque_terms(
     q,
     qd,
     qdd,
+    *,
     load=None,
     method: str = "newton-euler",
     conventions: str | Conventions = "physical",
 ) -> TorqueTerms:
     """Inverse dynamics split into inertia, Coriolis/centripetal, gravity and load terms.
 
-    Parameters are as for :func:`inverse_dynamics`.
+    Parameters
+    ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad] (DH theta = q + theta_offset).
+    qd : array_like, shape (n,) or (N, n)
+        Joint rates [rad/s]; a single row broadcasts against a batch.
+    qdd : array_like, shape (n,) or (N, n)
+        Joint accelerations [rad/s^2]; a single row broadcasts against a batch.
+    load : ResistiveForce, array_like of shape (3,) or (N, 3), or None
+        Tip load: a :class:`~backhoe.ResistiveForce`, or the force of the soil on the bucket
+        tip in the base frame [N] (mapped by ``-J^T F``); None for no load.
+    method : {"newton-euler", "lagrange-euler", "paper"}
+        Formulation (module docstring); "paper" only for the seed paper's 3-DOF machine.
+    conventions : {"physical", "paper"} or Conventions
+        How the equations are read (:mod:`backhoe.dynamics.conventions`).
+
+    Returns
+    -------
+    TorqueTerms
+        Each term shape (n,) or (N, n) [N m]; they sum to ``tau``.
     """
     _check_method(method)
     conv = get_conventions(conventions)
@@ -200,6 +231,7 @@ def inverse_dynamics(
     q,
     qd,
     qdd,
+    *,
     load=None,
     method: str = "newton-euler",
     conventions: str | Conventions = "physical",
@@ -209,12 +241,20 @@ def inverse_dynamics(
     Parameters
     ----------
     machine : Machine
-    q, qd, qdd : array_like, shape (n,) or (N, n)
-        Joint angles [rad], rates [rad/s], accelerations [rad/s^2]; a single row broadcasts.
-    load : ResistiveForce, array_like (3,) or (N, 3), or None
-        Tip load (see :func:`load_torque`).
+        The machine (:func:`backhoe.load_machine`).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad] (DH theta = q + theta_offset).
+    qd : array_like, shape (n,) or (N, n)
+        Joint rates [rad/s]; a single row broadcasts against a batch.
+    qdd : array_like, shape (n,) or (N, n)
+        Joint accelerations [rad/s^2]; a single row broadcasts against a batch.
+    load : ResistiveForce, array_like of shape (3,) or (N, 3), or None
+        Tip load: a :class:`~backhoe.ResistiveForce`, or the force of the soil on the bucket
+        tip in the base frame [N] (mapped by ``-J^T F``); None for no load.
     method : {"newton-euler", "lagrange-euler", "paper"}
-    conventions : {"physical", "paper"}
+        Formulation (module docstring); "paper" only for the seed paper's 3-DOF machine.
+    conventions : {"physical", "paper"} or Conventions
+        How the equations are read (:mod:`backhoe.dynamics.conventions`).
 
     Returns
     -------
@@ -239,11 +279,25 @@ def inverse_dynamics(
     return tau[0] if single else tau
 
 
-def mass_matrix(machine: Machine, q, method: str = "newton-euler") -> np.ndarray:
+def mass_matrix(machine: Machine, q, *, method: str = "newton-euler") -> np.ndarray:
     """Joint-space inertia matrix M(q), shape (n, n) or (N, n, n) [kg m^2].
 
     With ``method="newton-euler"`` column j is the RNEA torque for a unit acceleration of
     joint j at rest without gravity.
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad] (DH theta = q + theta_offset).
+    method : {"newton-euler", "lagrange-euler", "paper"}
+        Formulation (module docstring); "paper" only for the seed paper's 3-DOF machine.
+
+    Returns
+    -------
+    ndarray, shape (n, n) or (N, n, n)
+        M(q) [kg m^2] (rotational joints), symmetric positive definite.
     """
     _check_method(method)
     b, single, N = joint_batches(machine, q=q)
@@ -263,12 +317,26 @@ def mass_matrix(machine: Machine, q, method: str = "newton-euler") -> np.ndarray
     return M[0] if single else M
 
 
-def coriolis_matrix(machine: Machine, q, qd, method: str = "lagrange-euler") -> np.ndarray:
+def coriolis_matrix(machine: Machine, q, qd, *, method: str = "lagrange-euler") -> np.ndarray:
     """Coriolis/centripetal matrix C(q, qd) (the paper's H) from the Christoffel symbols of M,
     shape (n, n) or (N, n, n) [kg m^2 / s]; C qd is the velocity torque and dM/dt - 2C is
     skew-symmetric.
 
-    ``method`` is "lagrange-euler" or "paper" (Newton-Euler yields C qd, not the matrix).
+    Parameters
+    ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad] (DH theta = q + theta_offset).
+    qd : array_like, shape (n,) or (N, n)
+        Joint rates [rad/s]; a single row broadcasts against a batch.
+    method : {"lagrange-euler", "paper"}
+        Newton-Euler yields C qd, not the matrix, so it is not offered here.
+
+    Returns
+    -------
+    ndarray, shape (n, n) or (N, n, n)
+        C(q, qd) [kg m^2/s].
     """
     _check_method(method, ("lagrange-euler", "paper"))
     b, single, N = joint_batches(machine, q=q, qd=qd)
@@ -281,9 +349,30 @@ def coriolis_matrix(machine: Machine, q, qd, method: str = "lagrange-euler") -> 
 
 
 def gravity_torque(
-    machine: Machine, q, method: str = "newton-euler", conventions: str | Conventions = "physical"
+    machine: Machine,
+    q,
+    *,
+    method: str = "newton-euler",
+    conventions: str | Conventions = "physical",
 ) -> np.ndarray:
-    """Gravity torque G(q), shape (n,) or (N, n) [N m]; G = dV/dq under "physical"."""
+    """Gravity torque G(q), shape (n,) or (N, n) [N m]; G = dV/dq under "physical".
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad] (DH theta = q + theta_offset).
+    method : {"newton-euler", "lagrange-euler", "paper"}
+        Formulation (module docstring); "paper" only for the seed paper's 3-DOF machine.
+    conventions : {"physical", "paper"} or Conventions
+        How the equations are read (:mod:`backhoe.dynamics.conventions`).
+
+    Returns
+    -------
+    ndarray, shape (n,) or (N, n)
+        G(q) [N m].
+    """
     _check_method(method)
     conv = get_conventions(conventions)
     b, single, N = joint_batches(machine, q=q)
@@ -296,18 +385,35 @@ def forward_dynamics(
     q,
     qd,
     tau,
+    *,
     load=None,
     method: str = "newton-euler",
     conventions: str | Conventions = "physical",
 ) -> np.ndarray:
-    """Joint accelerations ``qdd = M^-1 (tau - C qd - G - tau_load)``, shape (n,) or (N, n) [rad/s^2].
+    """Joint accelerations ``qdd = M^-1 (tau - C qd - G - tau_load)``.
 
     Parameters
     ----------
-    q, qd : array_like, shape (n,) or (N, n)
-        Joint angles [rad] and rates [rad/s].
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad] (DH theta = q + theta_offset).
+    qd : array_like, shape (n,) or (N, n)
+        Joint rates [rad/s]; a single row broadcasts against a batch.
     tau : array_like, shape (n,) or (N, n)
-        Joint torques [N m].
+        Joint torques [N m] the actuators apply, positive about z_{i-1}.
+    load : ResistiveForce, array_like of shape (3,) or (N, 3), or None
+        Tip load: a :class:`~backhoe.ResistiveForce`, or the force of the soil on the bucket
+        tip in the base frame [N] (mapped by ``-J^T F``); None for no load.
+    method : {"newton-euler", "lagrange-euler", "paper"}
+        Formulation (module docstring); "paper" only for the seed paper's 3-DOF machine.
+    conventions : {"physical", "paper"} or Conventions
+        How the equations are read (:mod:`backhoe.dynamics.conventions`).
+
+    Returns
+    -------
+    ndarray, shape (n,) or (N, n)
+        Joint accelerations [rad/s^2].
     """
     _check_method(method)
     conv = get_conventions(conventions)
@@ -323,14 +429,44 @@ def forward_dynamics(
 
 def potential_energy(machine: Machine, q) -> np.ndarray:
     """Gravitational potential energy ``V = -sum_i m_i g . p_i`` [J], shape () or (N,);
-    zero with every centre of mass at the base origin's height."""
+    zero with every centre of mass at the base origin's height.
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad] (DH theta = q + theta_offset).
+
+    Returns
+    -------
+    ndarray, shape () or (N,)
+        V [J].
+    """
     check_machine(machine)
     p = com_positions(machine, q)
     return -np.einsum("i,...ik,k->...", machine.mass, p, machine.gravity)
 
 
-def kinetic_energy(machine: Machine, q, qd, method: str = "newton-euler") -> np.ndarray:
-    """Kinetic energy ``T = qd^T M(q) qd / 2`` [J], shape () or (N,)."""
+def kinetic_energy(machine: Machine, q, qd, *, method: str = "newton-euler") -> np.ndarray:
+    """Kinetic energy ``T = qd^T M(q) qd / 2`` [J], shape () or (N,).
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad] (DH theta = q + theta_offset).
+    qd : array_like, shape (n,) or (N, n)
+        Joint rates [rad/s]; a single row broadcasts against a batch.
+    method : {"newton-euler", "lagrange-euler", "paper"}
+        Formulation (module docstring); "paper" only for the seed paper's 3-DOF machine.
+
+    Returns
+    -------
+    ndarray, shape () or (N,)
+        T [J].
+    """
     b, single, N = joint_batches(machine, q=q, qd=qd)
     M = mass_matrix(machine, b["q"], method=method)
     T = 0.5 * np.einsum("ni,nij,nj->n", b["qd"], M, b["qd"])

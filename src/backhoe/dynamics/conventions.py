@@ -57,7 +57,17 @@ CONVENTIONS = {
 
 
 def get_conventions(conventions: str | Conventions) -> Conventions:
-    """Look up a convention set by name (or pass one through)."""
+    """Look up a convention set by name (or pass one through).
+
+    Parameters
+    ----------
+    conventions : {"physical", "paper"} or Conventions
+        A name in ``CONVENTIONS``, or a Conventions instance (returned as it is).
+
+    Returns
+    -------
+    Conventions
+    """
     if isinstance(conventions, Conventions):
         return conventions
     if conventions not in CONVENTIONS:

@@ -245,7 +245,19 @@ def symbolic_model(machine) -> SymbolicModel:
 
 
 def latex_terms(machine) -> dict[str, str]:
-    """LaTeX of M(theta), C(theta, thetad) (the paper's H) and G(theta) for the machine's structure."""
+    """LaTeX of M(theta), C(theta, thetad) (the paper's H) and G(theta) for the machine's structure.
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
+        Only its structure (n, DH twists, which parameters are zero) enters; values stay symbols.
+
+    Returns
+    -------
+    dict of str to str
+        Keys "M", "H", "G": LaTeX of the matrices in DH angles theta.
+    """
     return dict(_latex(_structure(machine)))
 
 

@@ -57,8 +57,15 @@ def cylinder_lengths(machine, q) -> np.ndarray:
 
     Parameters
     ----------
+    machine : Machine
+        A machine with a ``[hydraulics]`` section (BackhoeError otherwise).
     q : array_like, shape (n,) or (N, n)
         Joint angles [rad].
+
+    Returns
+    -------
+    ndarray, shape (3,) or (N, 3)
+        Lengths s [m].
     """
     b, single, _ = joint_batches(machine, q=q)
     return _out(_kin(machine, b["q"])[0], single)
@@ -68,6 +75,18 @@ def cylinder_jacobian(machine, q) -> np.ndarray:
     """ds/dq, shape (3, n) or (N, 3, n) [m/rad]: row c is cylinder c, column j joint j.
 
     The nonzero entries are the cylinders' effective moment arms (signed).
+
+    Parameters
+    ----------
+    machine : Machine
+        A machine with a ``[hydraulics]`` section (BackhoeError otherwise).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad].
+
+    Returns
+    -------
+    ndarray, shape (3, n) or (N, 3, n)
+        ds/dq [m/rad].
     """
     b, single, N = joint_batches(machine, q=q)
     _, ds, _ = _kin(machine, b["q"])
@@ -79,7 +98,22 @@ def cylinder_jacobian(machine, q) -> np.ndarray:
 
 
 def cylinder_rates(machine, q, qd) -> np.ndarray:
-    """Cylinder velocities ds/dt = (ds/dq) qd, shape (3,) or (N, 3) [m/s]."""
+    """Cylinder velocities ds/dt = (ds/dq) qd, shape (3,) or (N, 3) [m/s].
+
+    Parameters
+    ----------
+    machine : Machine
+        A machine with a ``[hydraulics]`` section (BackhoeError otherwise).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad].
+    qd : array_like, shape (n,) or (N, n)
+        Joint rates [rad/s].
+
+    Returns
+    -------
+    ndarray, shape (3,) or (N, 3)
+        ds/dt [m/s], > 0 extending.
+    """
     b, single, _ = joint_batches(machine, q=q, qd=qd)
     k = machine.n - 3
     _, ds, _ = _kin(machine, b["q"])
@@ -87,7 +121,24 @@ def cylinder_rates(machine, q, qd) -> np.ndarray:
 
 
 def cylinder_accelerations(machine, q, qd, qdd) -> np.ndarray:
-    """Cylinder accelerations ``s'' = (ds/dq) qdd + (d2s/dq2) qd^2``, shape (3,) or (N, 3) [m/s^2]."""
+    """Cylinder accelerations ``s'' = (ds/dq) qdd + (d2s/dq2) qd^2``, shape (3,) or (N, 3) [m/s^2].
+
+    Parameters
+    ----------
+    machine : Machine
+        A machine with a ``[hydraulics]`` section (BackhoeError otherwise).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad].
+    qd : array_like, shape (n,) or (N, n)
+        Joint rates [rad/s].
+    qdd : array_like, shape (n,) or (N, n)
+        Joint accelerations [rad/s^2].
+
+    Returns
+    -------
+    ndarray, shape (3,) or (N, 3)
+        d2s/dt2 [m/s^2].
+    """
     b, single, _ = joint_batches(machine, q=q, qd=qd, qdd=qdd)
     k = machine.n - 3
     _, ds, dds = _kin(machine, b["q"])
@@ -106,10 +157,17 @@ def joint_rates_from_cylinders(machine, q, sd) -> np.ndarray:
 
     Parameters
     ----------
+    machine : Machine
+        A machine with a ``[hydraulics]`` section (BackhoeError otherwise).
     q : array_like, shape (n,) or (N, n)
         Joint angles [rad] (the pose; see :func:`joint_angles_from_cylinders`).
     sd : array_like, shape (3,) or (N, 3)
         Cylinder velocities [m/s].
+
+    Returns
+    -------
+    ndarray, shape (3,) or (N, 3)
+        Rates of boom, arm and bucket joints [rad/s].
     """
     b, single_q, N = joint_batches(machine, q=q)
     sd_, single_s = _cyl_batch("sd", sd)
@@ -123,7 +181,22 @@ def joint_accelerations_from_cylinders(machine, q, qd, sdd) -> np.ndarray:
     """Joint accelerations of boom, arm, bucket from cylinder accelerations [rad/s^2].
 
     The general form of eqs. (24), (26), (28), (32): ``qdd = (sdd - (d2s/dq2) qd^2) / (ds/dq)``.
-    qd: (n,) or (N, n) [rad/s]; sdd: (3,) or (N, 3) [m/s^2]; returns (3,) or (N, 3).
+
+    Parameters
+    ----------
+    machine : Machine
+        A machine with a ``[hydraulics]`` section (BackhoeError otherwise).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad].
+    qd : array_like, shape (n,) or (N, n)
+        Joint rates [rad/s].
+    sdd : array_like, shape (3,) or (N, 3)
+        Cylinder accelerations [m/s^2].
+
+    Returns
+    -------
+    ndarray, shape (3,) or (N, 3)
+        Accelerations of boom, arm and bucket joints [rad/s^2].
     """
     b, single_q, _ = joint_batches(machine, q=q, qd=qd)
     sdd_, single_s = _cyl_batch("sdd", sdd)
@@ -136,20 +209,33 @@ def joint_accelerations_from_cylinders(machine, q, qd, sdd) -> np.ndarray:
 
 def joint_limits(machine) -> np.ndarray:
     """Joint ranges, shape (n, 2) [rad]: the file's limits narrowed to where every cylinder is
-    within its stroke and the bucket four-bar assembles (machines without hydraulics: the file's)."""
+    within its stroke and the bucket four-bar assembles (machines without hydraulics: the file's).
+
+    Parameters
+    ----------
+    machine : Machine
+        Any machine.
+
+    Returns
+    -------
+    ndarray, shape (n, 2)
+        (lower, upper) joint angle per joint [rad].
+    """
     if machine.hydraulics is None:
         return np.array(machine.q_limits)
     return np.array(machine.hydraulics.stroke_limits)
 
 
-def joint_angles_from_cylinders(machine, s, swing=None) -> np.ndarray:
+def joint_angles_from_cylinders(machine, s, *, swing=None) -> np.ndarray:
     """Joint angles from cylinder lengths: exact closure through the four-bar.
 
     Parameters
     ----------
+    machine : Machine
+        A machine with a ``[hydraulics]`` section (BackhoeError otherwise).
     s : array_like, shape (3,) or (N, 3)
         Pin-to-pin lengths of the boom, arm and bucket cylinders [m].
-    swing : float or array_like (N,), required for a 4-DOF machine
+    swing : float or array_like, shape () or (N,); required for a 4-DOF machine
         Swing angle [rad] (no cylinder drives it).
 
     Returns
@@ -202,10 +288,17 @@ def cylinder_forces(machine, q, tau) -> np.ndarray:
 
     Parameters
     ----------
+    machine : Machine
+        A machine with a ``[hydraulics]`` section (BackhoeError otherwise).
     q : array_like, shape (n,) or (N, n)
         Joint angles [rad].
     tau : array_like, shape (n,) or (N, n)
         Joint torques [N m] (the swing torque, if any, is not carried by a cylinder).
+
+    Returns
+    -------
+    ndarray, shape (3,) or (N, 3)
+        Circuit forces f [N], > 0 pushing the pins apart.
     """
     b, single, _ = joint_batches(machine, q=q, tau=tau)
     k = machine.n - 3
@@ -242,7 +335,23 @@ def cylinder_state(machine, q, qd, qdd, tau) -> CylinderState:
     """Lengths, rates, forces, pressures, flows and power of the cylinders for a motion and the
     joint torques that produce it (see :func:`backhoe.inverse_dynamics`).
 
-    q, qd, qdd, tau : (n,) or (N, n) [rad, rad/s, rad/s^2, N m].
+    Parameters
+    ----------
+    machine : Machine
+        A machine with a ``[hydraulics]`` section (BackhoeError otherwise).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad].
+    qd : array_like, shape (n,) or (N, n)
+        Joint rates [rad/s].
+    qdd : array_like, shape (n,) or (N, n)
+        Joint accelerations [rad/s^2].
+    tau : array_like, shape (n,) or (N, n)
+        Joint torques [N m] (the swing torque, if any, is not carried by a cylinder).
+
+    Returns
+    -------
+    CylinderState
+        Each field shape (3,) or (N, 3), units in the class docstring.
     """
     hyd = machine.require_hydraulics()
     b, single, _ = joint_batches(machine, q=q, qd=qd, qdd=qdd, tau=tau)

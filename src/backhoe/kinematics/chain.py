@@ -14,9 +14,23 @@ __all__ = ["dh_transform", "frames", "jacobian_from_frames", "planar_start"]
 
 
 def dh_transform(theta, d, a, alpha) -> np.ndarray:
-    """Homogeneous transform ``Rz(theta) Tz(d) Tx(a) Rx(alpha)``.
+    """Homogeneous transform ``Rz(theta) Tz(d) Tx(a) Rx(alpha)`` (standard DH).
 
-    Parameters broadcast together (angles [rad], lengths [m]); result shape (..., 4, 4).
+    Parameters
+    ----------
+    theta : float or array_like, shape (...)
+        Joint angle about z_{i-1} [rad]; the four arguments broadcast together.
+    d : float or array_like, shape (...)
+        Offset along z_{i-1} [m].
+    a : float or array_like, shape (...)
+        Link length along x_i [m].
+    alpha : float or array_like, shape (...)
+        Twist about x_i [rad].
+
+    Returns
+    -------
+    ndarray, shape (..., 4, 4)
+        ``{i-1}T{i}`` (lengths [m]) for the broadcast shape of the arguments.
     """
     theta, d, a, alpha = np.broadcast_arrays(
         *(np.asarray(x, dtype=float) for x in (theta, d, a, alpha))

@@ -27,6 +27,8 @@ def frame_transforms(machine: Machine, q) -> np.ndarray:
 
     Parameters
     ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
     q : array_like, shape (n,) or (N, n)
         Joint angles [rad].
 
@@ -41,14 +43,40 @@ def frame_transforms(machine: Machine, q) -> np.ndarray:
 
 
 def tip_position(machine: Machine, q) -> np.ndarray:
-    """Bucket tip position in the base frame, shape (3,) or (N, 3) [m]."""
+    """Bucket tip position in the base frame, shape (3,) or (N, 3) [m].
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad].
+
+    Returns
+    -------
+    ndarray, shape (3,) or (N, 3)
+        The origin of the last DH frame [m], base frame.
+    """
     qb, single = as_batch("q", q, machine.n)
     p = frames(machine, qb)[:, -1, :3, 3]
     return p[0] if single else p
 
 
 def com_positions(machine: Machine, q) -> np.ndarray:
-    """Centres of mass of the links in the base frame, shape (n, 3) or (N, n, 3) [m]."""
+    """Centres of mass of the links in the base frame, shape (n, 3) or (N, n, 3) [m].
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad].
+
+    Returns
+    -------
+    ndarray, shape (n, 3) or (N, n, 3)
+        Row i is link i's centre of mass [m], base frame.
+    """
     qb, single = as_batch("q", q, machine.n)
     T = frames(machine, qb)[:, 1:]
     p = np.einsum("nijk,ik->nij", T[..., :3, :3], machine.com) + T[..., :3, 3]
@@ -57,6 +85,13 @@ def com_positions(machine: Machine, q) -> np.ndarray:
 
 def tip_jacobian(machine: Machine, q) -> np.ndarray:
     """Geometric Jacobian of the bucket tip in the base frame.
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad].
 
     Returns
     -------
@@ -74,6 +109,18 @@ def digging_plane(machine: Machine, q) -> np.ndarray:
 
     This is the base frame {0} for a 3-DOF machine and frame {1} (after the swing) for a
     4-DOF one; the boom, arm and bucket turn about its z axis.
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad].
+
+    Returns
+    -------
+    ndarray, shape (4, 4) or (N, 4, 4)
+        ``{0}T{k}`` (lengths [m]) of the digging plane's frame.
     """
     qb, single = as_batch("q", q, machine.n)
     T = frames(machine, qb)[:, planar_start(machine)]
@@ -83,7 +130,19 @@ def digging_plane(machine: Machine, q) -> np.ndarray:
 def bucket_angle(machine: Machine, q) -> np.ndarray:
     """Angle of the bucket link (pivot to tip) to the digging plane's x axis [rad].
 
-    It is theta_2 + theta_3 + theta_4 (DH angles) for a planar boom-arm-bucket; shape () or (N,).
+    It is theta_2 + theta_3 + theta_4 (DH angles) for a planar boom-arm-bucket.
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
+    q : array_like, shape (n,) or (N, n)
+        Joint angles [rad].
+
+    Returns
+    -------
+    ndarray, shape () or (N,)
+        phi [rad], unwrapped (the plain sum of the DH angles).
     """
     qb, single = as_batch("q", q, machine.n)
     k = planar_start(machine)

@@ -109,7 +109,9 @@ def _planar_ik_batch(machine, k, swing_angle, X, Y, phi, branch):
     return qr, ok
 
 
-def inverse_kinematics(machine: Machine, tip, bucket_angle, branch: str = "elbow-up") -> IKResult:
+def inverse_kinematics(
+    machine: Machine, tip, bucket_angle, *, branch: str = "elbow-up"
+) -> IKResult:
     """Joint angles that put the bucket tip at `tip` with the bucket link at `bucket_angle`.
 
     Closed form: the swing (4-DOF) points the digging plane at the tip; the bucket pivot is
@@ -117,9 +119,11 @@ def inverse_kinematics(machine: Machine, tip, bucket_angle, branch: str = "elbow
 
     Parameters
     ----------
+    machine : Machine
+        The machine (:func:`backhoe.load_machine`).
     tip : array_like, shape (3,) or (N, 3)
         Bucket tip position in the base frame [m].
-    bucket_angle : float or array_like, shape (N,)
+    bucket_angle : float or array_like, shape () or (N,)
         phi [rad], the bucket link's angle to the digging plane's x axis (see
         :func:`bucket_angle`).
     branch : {"elbow-up", "elbow-down"}

@@ -445,7 +445,23 @@ def _cot(x):
 def fee_factors(alpha, beta, phi, delta) -> dict[str, np.ndarray]:
     """McKyes' dimensionless factors N_gamma, N_c, N_a, N_q and the denominator D.
 
-    All angles [rad], arrays broadcast (phi and delta too). See docs/soil.md for the formulas.
+    See docs/soil.md for the formulas (McKyes 1985, "Soil Cutting and Tillage", ch. 4).
+
+    Parameters
+    ----------
+    alpha : float or array_like, shape (...)
+        Rake angle of the blade to the horizontal [rad]; the four arguments broadcast.
+    beta : float or array_like, shape (...)
+        Failure plane's angle to the horizontal [rad].
+    phi : float or array_like, shape (...)
+        Soil internal friction angle [rad].
+    delta : float or array_like, shape (...)
+        Soil-tool friction angle [rad].
+
+    Returns
+    -------
+    dict of str to ndarray
+        "D", "N_gamma", "N_c", "N_a", "N_q" [-], each of the broadcast shape.
     """
     alpha = np.asarray(alpha, dtype=float)
     beta = np.asarray(beta, dtype=float)
@@ -537,8 +553,21 @@ def balovnev_A(x, phi, delta):
 
     Rankine branch for x <= x* = (asin(sin delta / sin phi) - delta) / 2, the angle at which the
     Rankine passive state's obliquity on the face equals delta; Prandtl-fan branch above it
-    (docs/soil.md explains how the threshold was settled). x, phi and delta broadcast (scalar
-    phi and delta are evaluated with `math`, arrays with numpy).
+    (docs/soil.md explains how the threshold was settled).
+
+    Parameters
+    ----------
+    x : float or array_like, shape (...)
+        Angle of the face to the horizontal [rad]; x, phi and delta broadcast.
+    phi : float or array_like, shape (...)
+        Soil internal friction angle [rad], > 0 (scalars are evaluated with `math`).
+    delta : float or array_like, shape (...)
+        Soil-tool friction angle [rad], <= phi.
+
+    Returns
+    -------
+    ndarray, shape (...)
+        A(x) [-].
     """
     x = np.asarray(x, dtype=float)
     sp = _sin(phi)
