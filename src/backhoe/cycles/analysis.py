@@ -166,7 +166,9 @@ def analyze_cycle(
             )
         ground = terrain if isinstance(terrain, Terrain) else parse_terrain(terrain)
         soil_obj = load_soil(soil) if isinstance(soil, str) else soil
-        soil_path = soil_along_path(machine, traj, soil_obj, soil_model, ground, traj.dump_segments)
+        soil_path = soil_along_path(
+            machine, traj, soil_obj, soil_model, ground, dump_segments=traj.dump_segments
+        )
         load_t = dyn.load_torque(machine, q, soil_path.force, conventions=conventions)
         payload_t = _payload_torque(machine, traj, soil_path.payload_mass, conventions)
         soil_force = soil_path.force

@@ -175,7 +175,7 @@ def soil_state(machine, q, qd, soil, model: str, terrain, payload_volume):
 
 
 def soil_along_path(
-    machine, traj, soil, model: str, terrain: Terrain, dump_segments=()
+    machine, traj, soil, model: str, terrain: Terrain, *, dump_segments=()
 ) -> SoilAlongPath:
     """Soil force, depth and payload along a sampled trajectory (see the module docstring).
 
