@@ -65,7 +65,9 @@ def test_section_nine_differences_from_the_engine(mini, breakout):
     engine's tau_4 is 0.046 % off the printed one, which moves that percentage by 0.045 point;
     0.05 point is the bound (measured: 8.939, 6.852, 2.405 against 8.93, 6.84, 2.36)."""
     L = tau_of(mini, breakout, "paper")
-    np.testing.assert_allclose((L - PAPER_KOIVO_TAU) / L * 100, PAPER_DIFFERENCE_PERCENT, atol=0.05)
+    diff = (L - PAPER_KOIVO_TAU) / L * 100
+    np.testing.assert_allclose(diff, PAPER_DIFFERENCE_PERCENT, atol=0.05)
+    assert f"{fmt(diff)} % against the printed 8.93, 6.84, 2.36 %" in " ".join(DOC.split())
 
 
 def test_lambda_from_table_one_angles(mini, breakout):
@@ -197,3 +199,88 @@ def test_docs_force_direction_and_lever(mini, breakout):
     assert f"the tip moves at {np.degrees(np.arctan2(v[1], v[0])):.2f} deg" in DOC
     lever = np.linalg.norm(backhoe.tip_position(mini, st.q))
     assert f"boom joint to tip: {lever:.3f} m" in DOC
+
+
+# --- docs/paper.md section 7: the trajectory of section IX --------------------------------------
+
+# Seed paper, section IX: each joint's total move [deg] and duration [s], and the time at which
+# it reaches the "maximum breakout force" state [s]
+SECTION_IX_MOVE = {
+    "boom": (117.64, 9.5, 3.97),
+    "arm": (120.46, 10.3, 7.54),
+    "bucket": (157.52, 8.48, 6.8),
+}
+# Seed paper, section IX: the angles moved by the breakout instant [deg]
+SECTION_IX_MOVED = {"boom": 44.13, "arm": 107.69, "bucket": 137.31}
+JOINT = {"boom": 0, "arm": 1, "bucket": 2}
+
+
+def _profile_state(kind, joint, t=None, **kw):
+    delta_deg, T, t_break = SECTION_IX_MOVE[joint]
+    t = t_break if t is None else t
+    D = np.radians(delta_deg)
+    if kind == "literal quadratic":  # q = Delta (t/T)^2
+        tau = t / T
+        return D * tau**2, 2 * D * t / T**2, 2 * D / T**2
+    p, dp, ddp = backhoe.cycles.profile(kind, t / T, **kw)
+    return D * p, D * dp / T, D * ddp / T**2
+
+
+def _section(n):
+    return " ".join(DOC.split(f"## {n}.", 1)[1].split("\n## ", 1)[0].split())
+
+
+@pytest.mark.parametrize("joint", ["boom", "arm"])
+def test_docs_cubic_reproduces_table_one(breakout, joint):
+    """Section 7's first table: Table I's rates against the cubic and the other profiles."""
+    j = JOINT[joint]
+    table = DOC.split("### Boom and arm: the cubic reproduces Table I", 1)[1].split("\n\n")[1]
+    rows = [ln for ln in table.splitlines() if ln.startswith("|")]
+    first = next(i for i, ln in enumerate(rows) if ln.startswith(f"| {joint},"))
+    block = rows[first : first + 5]  # Table I, cubic, quintic, literal, piecewise
+    assert f"| **Table I** | {breakout.qd[j]:.4f} | | {breakout.qdd[j]:.4f} |" in block[0]
+    for line, (kind, kw) in zip(
+        block[1:],
+        [
+            ("cubic", {}),
+            ("quintic", {}),
+            ("literal quadratic", {}),
+            ("trapezoid", {"accel_fraction": 0.5}),
+        ],
+        strict=True,
+    ):
+        _, qd, qdd = _profile_state(kind, joint, **kw)
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        assert cells[2] == f"{qd:.5f}", (joint, kind)
+        assert cells[4] in (f"{qdd:.5f}", f"{qdd:+.5f}"), (joint, kind)
+        if kind == "cubic":  # its errors against Table I, as printed
+            assert cells[3] == f"{(qd / breakout.qd[j] - 1) * 100:+.2f} %"
+            assert cells[5] == f"{(qdd / breakout.qdd[j] - 1) * 100:+.2f} %"
+
+
+def test_docs_moved_angles():
+    text = _section(7)
+    for joint, (_, _, t) in SECTION_IX_MOVE.items():
+        q, _, _ = _profile_state("cubic", joint)
+        moved = np.degrees(q)
+        paper = SECTION_IX_MOVED[joint]
+        assert f"| {joint} | {t:g} | {moved:.3f} | {paper} | {moved - paper:+.3f} |" in text
+
+
+def test_docs_bucket_fit(breakout):
+    """Section 7: the cubic through Table I's bucket rate and acceleration at 6.8 s."""
+    text = _section(7)
+    qd, qdd = breakout.qd[2], breakout.qdd[2]  # Table I [rad/s, rad/s^2]
+    t = SECTION_IX_MOVE["bucket"][2]
+    r = qdd / qd
+    tau = (r * t - 1) / (r * t - 2)
+    T = t / tau
+    delta = np.degrees(qd * T / (6 * tau * (1 - tau)))
+    p, _, _ = backhoe.cycles.profile("cubic", tau)
+    assert f"r = qdd / qd = {r:.5f} 1/s" in text
+    assert f"**T = {T:.4f} s**" in text and f"**{delta:.2f} deg**" in text
+    assert f"**{delta * p:.2f} deg**" in text
+    assert T == pytest.approx(SECTION_IX_MOVE["bucket"][1], abs=1e-3)  # the paper's 8.48 s
+    _, qd_c, qdd_c = _profile_state("cubic", "bucket")
+    assert f"gives {qd_c:.5f} rad/s ({(qd_c / qd - 1) * 100:+.2f} %)" in text
+    assert f"{qdd_c:.5f} rad/s^2 ({(qdd_c / qdd - 1) * 100:+.2f} %)" in text
