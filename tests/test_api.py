@@ -36,6 +36,10 @@ FACES = [
     "backhoe.cli",
 ]
 
+# Modules outside the faces whose public functions keep the same rules (their constants and
+# classes are not re-exported, so the __all__ completeness check does not apply to them).
+EXTRA_MODULES = ["backhoe.soil.interaction", "backhoe.dynamics.conventions"]
+
 ORDER = ("machine", "cycle", "q", "qd", "qdd", "tau", "load", "soil", "dt", "q0", "qd0")
 
 # Public functions in files owned by other engineers in this round; the lead finishes them after
@@ -122,7 +126,7 @@ def problems(fn) -> list[str]:
 
 def _public_functions():
     seen, out = set(), []
-    for face in FACES:
+    for face in FACES + EXTRA_MODULES:
         mod = importlib.import_module(face)
         for name in getattr(mod, "__all__", []):
             obj = getattr(mod, name, None)

@@ -73,8 +73,18 @@ class Terrain:
 
 
 def parse_terrain(text: str) -> Terrain:
-    """``flat:H`` (ground at height H [m] in the digging plane) or
-    ``profile:x0,y0,x1,y1,...`` (a polyline [m])."""
+    """The terrain of a CLI or cycle-file string.
+
+    Parameters
+    ----------
+    text : str
+        ``flat:H`` (ground at height H [m] in the digging plane) or
+        ``profile:x0,y0,x1,y1,...`` (a polyline [m], x increasing).
+
+    Returns
+    -------
+    Terrain
+    """
     kind, _, rest = str(text).partition(":")
     try:
         values = [float(v) for v in rest.replace(";", ",").split(",") if v.strip()]
@@ -152,10 +162,34 @@ def _contact_geometry(machine, q, qd, terrain):
 
 
 def soil_state(machine, q, qd, soil, model: str, terrain, payload_volume):
-    """The soil force on the tip (base frame, (N, 3) [N]) and the rate at which the bucket sweeps
-    soil ((N,) [m^3/s]) at poses q, qd (N, n) carrying `payload_volume` (N,) [m^3]: the
-    sample-by-sample form of :func:`soil_along_path`, for simulation. `soil` may be a batch of
-    N soils (:func:`backhoe.soil.stack_soils`, batch shape (N,)), one per row of q."""
+    """The soil force on the tip and the rate at which the bucket sweeps soil, pose by pose: the
+    sample-by-sample form of :func:`soil_along_path`, for simulation.
+
+    Parameters
+    ----------
+    machine : Machine
+        Must have a ``[bucket]`` section (machine.bucket).
+    q : ndarray, shape (N, n)
+        Joint angles [rad] (validated batches; no single-state form).
+    qd : ndarray, shape (N, n)
+        Joint rates [rad/s].
+    soil : Soil, ConstantResistance or ResistiveForce
+        One soil, or a batch of N soils (:func:`backhoe.soil.stack_soils`, batch shape (N,)),
+        one per row of q.
+    model : {"mckyes", "balovnev", "zelenin", "constant"}
+        The soil model (:data:`backhoe.soil.MODELS`).
+    terrain : Terrain
+        The ground surface in the digging plane.
+    payload_volume : array_like, shape (N,)
+        Soil carried in the bucket [m^3]; its weight is the surcharge on the failure wedge.
+
+    Returns
+    -------
+    force : ndarray, shape (N, 3)
+        Force of the soil on the bucket tip [N], base frame.
+    rate : ndarray, shape (N,)
+        Rate at which the bucket sweeps soil [m^3/s].
+    """
     bucket = machine.require_bucket()
     g = _contact_geometry(machine, q, qd, terrain)
     gamma = getattr(soil, "gamma", None)  # an array (N,) for a batch of soils
@@ -184,12 +218,20 @@ def soil_along_path(
     machine : Machine
         Must have a ``[bucket]`` section (machine.bucket).
     traj : Trajectory
-        t (N,), q, qd (N, n).
-    soil : Soil (or ConstantResistance / ResistiveForce for model "constant")
+        A sampled trajectory: t (N,) [s], q (N, n) [rad], qd (N, n) [rad/s], segment (N,).
+    soil : Soil, ConstantResistance or ResistiveForce
+        A single soil (ConstantResistance / ResistiveForce for model "constant").
     model : {"mckyes", "balovnev", "zelenin", "constant"}
+        The soil model (:data:`backhoe.soil.MODELS`).
     terrain : Terrain
+        The ground surface in the digging plane.
     dump_segments : iterable of int
         Indices of the segments over which the payload is emptied.
+
+    Returns
+    -------
+    SoilAlongPath
+        Per-sample arrays (N,) or (N, 3), units in the class docstring.
     """
     if getattr(soil, "batch_shape", ()) != ():
         raise InputError(
