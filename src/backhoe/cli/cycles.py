@@ -19,6 +19,8 @@ def cmd_cycle(args) -> int:
     machine = load_machine(args.machine)
     if not (args.dt > 0 and math.isfinite(args.dt)):
         raise InputError(f"`--dt` must be a positive number of seconds; got {args.dt}")
+    if args.gif and not args.out:
+        raise InputError("`--gif` writes into the report folder: give `--out DIR` with it")
     if args.terrain and not args.soil:
         raise InputError("`--terrain` goes with `--soil` (a soil preset or TOML file)")
     result = cycle_mod.analyze_cycle(
@@ -34,7 +36,7 @@ def cmd_cycle(args) -> int:
     if args.json:
         print(json.dumps(report.result_json(result, machine)))
         return 0
-    print(report.summarytable(result, machine))
+    print(report.summary_table(result, machine))
     if args.out:
         out = out_dir(args.out)
         steps = ["csv", "joints", "torques", "cylinders", "power", "soil", "poses"] + (

@@ -17,6 +17,12 @@ from backhoe.model.loads import LOAD_FORMS
 
 def cmd_torques(args) -> int:
     machine = load_machine(args.machine)
+    if args.cylinders and args.conventions != "physical":
+        # the paper's set flips gravity's sign and maps the load by its eq. (14): not cylinder loads
+        raise InputError(
+            f"`--cylinders` needs physical torques; `--conventions {args.conventions}` gives the "
+            "seed paper's torque signs, which no cylinder carries: drop `--conventions`"
+        )
     q, qd, qdd, load, label = pose(args, machine)
     terms = dynamics.torque_terms(
         machine, q, qd, qdd, load=load, method=args.method, conventions=args.conventions

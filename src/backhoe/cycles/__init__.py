@@ -1,7 +1,13 @@
 """Work cycles: cycle files (:mod:`.spec`), their sampling into trajectories (:mod:`.sampling`)
 and the analysis of a sampled cycle (:mod:`.analysis`: torques, cylinders, power, soil)."""
 
-from backhoe.cycles.analysis import CycleResult, Peak, analyze_cycle
+from backhoe.cycles.analysis import (
+    CycleResult,
+    Peak,
+    ReliefExceedance,
+    analyze_cycle,
+    relief_exceedance,
+)
 from backhoe.cycles.sampling import Trajectory, profile, sample_cycle, trapezoid_timing
 from backhoe.cycles.spec import PROFILES, Cycle, Segment, cycle_from_dict, cycle_names, load_cycle
 
@@ -19,4 +25,6 @@ __all__ = [
     "CycleResult",
     "Peak",
     "analyze_cycle",
+    "ReliefExceedance",
+    "relief_exceedance",
 ]

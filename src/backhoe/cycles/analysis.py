@@ -19,7 +19,7 @@ from backhoe.kinematics.chain import frames
 from backhoe.soil import load_soil
 from backhoe.soil.interaction import Terrain, parse_terrain, soil_along_path
 
-__all__ = ["CycleResult", "Peak", "analyze_cycle"]
+__all__ = ["CycleResult", "Peak", "ReliefExceedance", "analyze_cycle", "relief_exceedance"]
 
 
 @dataclass(frozen=True)
@@ -41,6 +41,43 @@ class Peak:
             "unit": self.unit,
             "t": float(self.t),
             "q_deg": [float(np.degrees(x)) for x in self.q],
+        }
+
+
+@dataclass(frozen=True)
+class ReliefExceedance:
+    """How far one cylinder's working pressure goes beyond its relief pressure over a cycle.
+
+    ``share`` is the fraction of the cycle's duration [1] during which the cap or the rod
+    pressure is above relief (time-weighted, so uneven steps count by their length);
+    ``t`` [s], ``pressure`` [Pa], ``chamber`` ("cap" or "rod") and ``ratio`` [1] give the worst
+    instant, the largest pressure / relief over the cycle (ratio <= 1 when never exceeded).
+    """
+
+    cylinder: str
+    relief: float
+    share: float
+    t: float
+    pressure: float
+    chamber: str
+    ratio: float
+
+    @property
+    def exceeded(self) -> bool:
+        return self.ratio > 1.0
+
+    def as_dict(self) -> dict:
+        return {
+            "cylinder": self.cylinder,
+            "relief": float(self.relief),
+            "exceeded": bool(self.exceeded),
+            "share_of_time": float(self.share),
+            "worst": {
+                "t": float(self.t),
+                "pressure": float(self.pressure),
+                "chamber": self.chamber,
+                "ratio": float(self.ratio),
+            },
         }
 
 
@@ -70,6 +107,9 @@ class CycleResult:
         Cumulative ``actuator_work`` (integral of joint_power), ``kinetic``, ``potential`` (both
         relative to t = 0), ``soil_work`` (work done against the soil) [J].
     peaks : list of Peak
+    relief : list of ReliefExceedance, or None
+        Per cylinder (boom, arm, bucket), the share of time above relief pressure and the worst
+        instant; None for a machine without hydraulics.
     soil : SoilAlongPath or None
         Depth, rake, soil force, swept soil and payload along the cycle, when a soil model was
         used instead of the cycle's constant loads.
@@ -89,10 +129,67 @@ class CycleResult:
     method: str
     soil: object = None
     soil_model: str | None = None
+    relief: list | None = None
 
     @property
     def t(self):
         return self.trajectory.t
+
+    @property
+    def within_relief(self) -> bool | None:
+        """True when no cylinder goes above its relief pressure (None without hydraulics)."""
+        return None if self.relief is None else not any(r.exceeded for r in self.relief)
+
+
+def _time_weights(t: np.ndarray) -> np.ndarray:
+    """Trapezoid weights of the samples t (N,) [s]: each sample stands for half of each
+    neighbouring step; they sum to the duration."""
+    if t.size < 2:
+        return np.ones_like(t)
+    dt = np.diff(t)
+    return np.r_[dt, 0.0] / 2 + np.r_[0.0, dt] / 2
+
+
+def relief_exceedance(machine, t, cylinders) -> list[ReliefExceedance]:
+    """Per cylinder, the share of the duration above relief and the worst instant.
+
+    Parameters
+    ----------
+    t : ndarray, shape (N,)
+        Sample times [s].
+    cylinders : CylinderState
+        (N, 3) cap_pressure, rod_pressure [Pa] for (boom, arm, bucket).
+    """
+    w = _time_weights(np.asarray(t, dtype=float))
+    total = float(w.sum()) or 1.0
+    out = []
+    for i, c in enumerate(machine.require_hydraulics().cylinders):
+        p = np.stack([cylinders.cap_pressure[:, i], cylinders.rod_pressure[:, i]], 1)  # (N, 2)
+        over = np.any(p > c.relief_pressure, axis=1)
+        k, side = np.unravel_index(int(np.nanargmax(p)), p.shape)
+        out.append(
+            ReliefExceedance(
+                cylinder=c.name,
+                relief=float(c.relief_pressure),
+                share=float(w[over].sum() / total),
+                t=float(t[k]),
+                pressure=float(p[k, side]),
+                chamber=("cap", "rod")[side],
+                ratio=float(p[k, side] / c.relief_pressure),
+            )
+        )
+    return out
+
+
+def _check_conventions(machine, conventions) -> None:
+    """Cylinder forces and pressures need physical torques: refuse any other convention set."""
+    name = dyn.get_conventions(conventions).name
+    if machine.hydraulics is not None and name != "physical":
+        raise InputError(
+            f"`conventions` '{name}' gives the seed paper's torque signs, not physical torques, "
+            f"so machine '{machine.name}' cannot turn them into cylinder forces and pressures; "
+            "use conventions 'physical' (the default)"
+        )
 
 
 def _soil_force(machine, traj: Trajectory, conventions) -> np.ndarray:
@@ -153,7 +250,12 @@ def analyze_cycle(
     'profile:...'), the soil force follows from `soil_model` wherever the bucket cuts, and the
     swept soil rides in the bucket as payload (backhoe.soil.interaction); the cycle's constant
     loads are then not used.
+
+    Cylinder forces and pressures are physical quantities: on a machine with hydraulics only
+    ``conventions="physical"`` is accepted (the paper's set flips gravity's sign and maps the
+    load by its eq. (14), so its torques are not what the cylinders carry); an InputError says so.
     """
+    _check_conventions(machine, conventions)
     traj = cycle if isinstance(cycle, Trajectory) else sample_cycle(machine, cycle, dt=dt)
     q, qd, qdd = traj.q, traj.qd, traj.qdd
     rigid = dyn.torque_terms(machine, q, qd, qdd, method=method, conventions=conventions)
@@ -211,6 +313,7 @@ def analyze_cycle(
         method=method,
         soil=soil_path,
         soil_model=soil_model if soil is not None else None,
+        relief=None if cyl is None else relief_exceedance(machine, t, cyl),
     )
 
 

@@ -7,15 +7,14 @@ labels each of them.
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["result_json", "write_csv", "summary_table", "CYLINDER_NAMES"]
+from backhoe.report.common import CYLINDER_NAMES, pose_label, table, write_columns
 
-CYLINDER_NAMES = ("boom", "arm", "bucket")
+__all__ = ["result_json", "write_csv", "summary_table", "relief_lines", "CYLINDER_NAMES"]
 
 _TERMS = ("inertia", "coriolis", "gravity", "load")
 
@@ -79,7 +78,14 @@ def result_json(result, machine) -> dict:
         "segment_names": list(traj.segment_names),
         "peaks": [p.as_dict() for p in result.peaks],
     }
+    out = {**_limits_json(result), **out}  # the limits lead
     out["units"] = {
+        "within_relief": None,
+        "relief": {
+            "relief": "Pa",
+            "share_of_time": "1 (fraction of the duration)",
+            "worst": {"t": "s", "pressure": "Pa", "ratio": "1 (pressure / relief)"},
+        },
         "machine": None,
         "cycle": None,
         "conventions": None,
@@ -118,6 +124,17 @@ def result_json(result, machine) -> dict:
         "units": None,
     }
     return out
+
+
+def _limits_json(result) -> dict:
+    """``within_relief`` (null without hydraulics) and ``relief``: per cylinder the share of
+    time above relief pressure and the worst instant."""
+    if result.relief is None:
+        return {"within_relief": None, "relief": None}
+    return {
+        "within_relief": bool(result.within_relief),
+        "relief": [r.as_dict() for r in result.relief],
+    }
 
 
 def _csv_columns(result, machine):
@@ -165,34 +182,32 @@ def write_csv(result, machine, path) -> Path:
     ``joint_power [W]``, ``hydraulic_power [W]``, the cumulative energies [J], ``tip_x`` ...
     [m] and ``soil_fx`` ... [N] in the base frame, and the segment index.
     """
-    path = Path(path)
-    cols = _csv_columns(result, machine)
-    data = np.column_stack([np.asarray(v, dtype=float) for _, v in cols[:-1]])
-    seg = np.asarray(cols[-1][1], dtype=int)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow([h for h, _ in cols])
-        for row, s in zip(data, seg, strict=True):
-            w.writerow([repr(float(x)) for x in row] + [int(s)])
-    return path
+    return write_columns(path, _csv_columns(result, machine))
 
 
-def _pose(machine, q) -> str:
-    vals = ", ".join(f"{math.degrees(float(x)):.1f}" for x in q)
-    return f"({', '.join(machine.joint_names)}) = ({vals}) deg"
-
-
-def _table(header, rows) -> list[str]:
-    widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
-
-    def fmt(r):
-        return "  ".join(
-            str(c).ljust(w) if i == 0 else str(c).rjust(w)
-            for i, (c, w) in enumerate(zip(r, widths, strict=True))
-        ).rstrip()
-
-    return [fmt(header), fmt(["-" * w for w in widths]), *(fmt(r) for r in rows)]
+def relief_lines(result) -> list[str]:
+    """The summary's first lines: whether the cycle stays within the relief pressures and, for
+    each cylinder that does not, the share of time above relief and the worst instant."""
+    if result.relief is None:
+        return ["relief pressures: not checked (the machine has no [hydraulics] section)"]
+    over = [r for r in result.relief if r.exceeded]
+    if not over:
+        worst = max(result.relief, key=lambda r: r.ratio)
+        return [
+            f"within relief pressures: yes (highest {worst.ratio:.2f} x relief, {worst.cylinder} "
+            f"{worst.chamber} side at t = {worst.t:.2f} s)"
+        ]
+    lines = [
+        f"within relief pressures: NO, {len(over)} of {len(result.relief)} cylinders above relief:"
+    ]
+    rows = [
+        [r.cylinder, f"{r.share * 100:.1f}", f"{r.t:.2f}", r.chamber, f"{r.pressure / 1e6:.2f}",
+         f"{r.relief / 1e6:.1f}", f"{r.ratio:.2f}"]
+        for r in over
+    ]  # fmt: skip
+    header = ["cylinder", "time over [%]", "worst at t [s]", "side", "p [MPa]", "relief [MPa]",
+              "p/relief"]  # fmt: skip
+    return lines + table(header, rows)
 
 
 def summary_table(result, machine) -> str:
@@ -203,6 +218,7 @@ def summary_table(result, machine) -> str:
     lines = [
         f"cycle '{traj.name or '?'}' on machine '{machine.name}' "
         f"({result.method}, {result.conventions} conventions)",
+        *relief_lines(result),
         f"duration {t[-1] - t[0]:.3f} s, {t.size} samples, segments: "
         + ", ".join(traj.segment_names),
         "",
@@ -211,8 +227,8 @@ def summary_table(result, machine) -> str:
     rows = []
     for j in machine.joint_names:
         p = peaks[("joint torque", j)]
-        rows.append([j, f"{p.value:+.1f}", f"{p.t:.3f}", _pose(machine, p.q)])
-    lines += _table(["joint", "tau [N m]", "t [s]", "pose"], rows)
+        rows.append([j, f"{p.value:+.1f}", f"{p.t:.3f}", pose_label(machine, p.q)])
+    lines += table(["joint", "tau [N m]", "t [s]", "pose"], rows)
 
     cyl = result.cylinders
     if cyl is not None:
@@ -238,7 +254,7 @@ def summary_table(result, machine) -> str:
                     f"{fl.value * 6e4:.2f}",
                 ]
             )
-        lines += _table(
+        lines += table(
             [
                 "cylinder",
                 "force [kN]",
@@ -252,11 +268,6 @@ def summary_table(result, machine) -> str:
             ],
             rows,
         )
-        over = [
-            c for i, c in enumerate(CYLINDER_NAMES) if np.nanmax(cyl.pressure_ratio[:, i]) > 1.0
-        ]
-        if over:
-            lines.append(f"above relief pressure at some instant: {', '.join(over)}")
 
     e = {k: float(v[-1]) for k, v in result.energy.items()}
     lines += ["", "energy over the cycle (end values) [kJ]:"]
@@ -267,7 +278,7 @@ def summary_table(result, machine) -> str:
         "soil_work": "work against the soil",
         "payload_work": "work on the payload",
     }
-    lines += _table(
+    lines += table(
         ["quantity", "[kJ]"],
         [[labels.get(k, k), f"{v / 1e3:+.3f}"] for k, v in e.items()],
     )

@@ -14,28 +14,25 @@ import numpy as np
 
 from backhoe.hydraulics.geometry import four_bar_joint
 from backhoe.kinematics import digging_plane, frame_transforms
-from backhoe.report.cycle import CYLINDER_NAMES
+from backhoe.report.common import (
+    CYL_COLORS,
+    CYLINDER_NAMES,
+    DPI,
+    finish,
+    plot_joints,
+    plot_soil_force,
+    pyplot,
+    save_figures,
+)
 
 __all__ = ["write_figures", "machine_points"]
 
-_JOINT_COLORS = ("tab:purple", "tab:red", "tab:blue", "tab:green")
-_CYL_COLORS = {"boom": "tab:red", "arm": "tab:blue", "bucket": "tab:green"}
 _TERM_STYLE = {
     "inertia": dict(color="tab:blue"),
     "coriolis": dict(color="tab:orange"),
     "gravity": dict(color="tab:green"),
     "load": dict(color="tab:red"),
 }
-_DPI = 110
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 # --- geometry -----------------------------------------------------------------------------
@@ -159,7 +156,7 @@ def _draw_machine(ax, machine, P, i, alpha=1.0, lw=9.0):
             end = cap + (c.length_min - 0.03) * e
             ax.plot(
                 *np.c_[cap, end],
-                color=_CYL_COLORS[c.name],
+                color=CYL_COLORS[c.name],
                 lw=lw * 0.7,
                 solid_capstyle="butt",
                 alpha=0.9 * alpha,
@@ -239,13 +236,6 @@ def _segments(ax, result, names=False):
         )
 
 
-def _finish(ax, ylabel, legend=True, ncol=1):
-    ax.set_ylabel(ylabel)
-    ax.grid(alpha=0.3)
-    if legend:
-        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), ncol=ncol)
-
-
 def _title(fig, result, machine, what):
     name = result.trajectory.name or "cycle"
     fig.suptitle(f"{what}: cycle '{name}' on '{machine.name}'", fontsize=11)
@@ -260,12 +250,7 @@ def _fig_joints(plt, result, machine):
         (np.degrees(traj.qd), "rate qd [deg/s]"),
         (np.degrees(traj.qdd), "acceleration qdd [deg/s$^2$]"),
     )
-    for ax, (y, label) in zip(axes, data, strict=True):
-        for i, j in enumerate(machine.joint_names):
-            ax.plot(t, y[:, i], color=_JOINT_COLORS[i - machine.n + 4], label=j)
-        _segments(ax, result, names=ax is axes[0])
-        _finish(ax, label, legend=ax is axes[0])
-    axes[-1].set_xlabel("time t [s]")
+    plot_joints(axes, t, data, machine, after=lambda ax: _segments(ax, result, names=ax is axes[0]))
     _title(fig, result, machine, "joint motion")
     return fig
 
@@ -282,7 +267,7 @@ def _fig_torques(plt, result, machine):
         ax.plot(t, result.terms.tau[:, i] / 1e3, color="k", lw=2.2, label="total tau")
         ax.axhline(0, color="0.6", lw=0.6)
         _segments(ax, result, names=i == 0)
-        _finish(ax, f"{j} torque [kN m]", legend=i == 0)
+        finish(ax, f"{j} torque [kN m]", legend=i == 0)
     axes[-1].set_xlabel("time t [s]")
     _title(fig, result, machine, "joint torque and its terms")
     return fig
@@ -302,7 +287,7 @@ def _fig_cylinders(plt, result, machine):
     )
     for ax, (y, label, kind) in zip(axes, panels, strict=True):
         for i, c in enumerate(CYLINDER_NAMES):
-            ax.plot(t, y[:, i], color=_CYL_COLORS[c], label=f"{c} cylinder")
+            ax.plot(t, y[:, i], color=CYL_COLORS[c], label=f"{c} cylinder")
         if kind in ("cap", "rod"):
             reliefs = [cc.relief_pressure / 1e6 for cc in hyd.cylinders]
             for i, c in enumerate(CYLINDER_NAMES):
@@ -311,7 +296,7 @@ def _fig_cylinders(plt, result, machine):
                     continue
                 ax.axhline(
                     reliefs[i],
-                    color="0.2" if same else _CYL_COLORS[c],
+                    color="0.2" if same else CYL_COLORS[c],
                     ls="--",
                     lw=1.0,
                     label=f"relief {reliefs[i]:.1f} MPa" + ("" if same else f" ({c})"),
@@ -320,7 +305,7 @@ def _fig_cylinders(plt, result, machine):
         else:
             ax.axhline(0, color="0.6", lw=0.6)
         _segments(ax, result, names=kind == "force")
-        _finish(ax, label, legend=kind == "cap")
+        finish(ax, label, legend=kind == "cap")
     axes[-1].set_xlabel("time t [s]")
     _title(fig, result, machine, "hydraulic cylinders")
     return fig
@@ -344,14 +329,14 @@ def _fig_power(plt, result, machine):
             ax.plot(
                 t,
                 result.cylinders.power[:, i] / 1e3,
-                color=_CYL_COLORS[c],
+                color=CYL_COLORS[c],
                 lw=0.9,
                 ls=":",
                 label=f"{c} cylinder f v",
             )
     ax.axhline(0, color="0.6", lw=0.6)
     _segments(ax, result, names=True)
-    _finish(ax, "power [kW]")
+    finish(ax, "power [kW]")
     ax = axes[1]
     labels = {
         "actuator_work": "actuator work",
@@ -368,7 +353,7 @@ def _fig_power(plt, result, machine):
     for key, e in result.energy.items():
         ax.plot(t, e / 1e3, color=colors.get(key), label=labels.get(key, key))
     _segments(ax, result, names=False)
-    _finish(ax, "cumulative energy [kJ]\n(from t = 0)")
+    finish(ax, "cumulative energy [kJ]\n(from t = 0)")
     ax.set_xlabel("time t [s]")
     _title(fig, result, machine, "power and energy")
     return fig
@@ -376,28 +361,22 @@ def _fig_power(plt, result, machine):
 
 def _fig_soil(plt, result, machine):
     t = result.t
-    F = result.soil_force / 1e3
     if result.soil is not None:
         fig, (ax, axd, axp) = plt.subplots(
             3, 1, figsize=(10, 8), sharex=True, constrained_layout=True
         )
         axd.plot(t, result.soil.depth, color="tab:brown", lw=1.6, label="depth below the surface")
         _segments(axd, result, names=False)
-        _finish(axd, "tip depth [m]")
+        finish(axd, "tip depth [m]")
         axp.plot(
             t, result.soil.payload_mass, color="tab:olive", lw=1.6, label="payload in the bucket"
         )
         _segments(axp, result, names=False)
-        _finish(axp, "payload [kg]")
+        finish(axp, "payload [kg]")
         axp.set_xlabel("time t [s]")
     else:
         fig, ax = plt.subplots(figsize=(10, 4), constrained_layout=True)
-    ax.plot(t, np.linalg.norm(F, axis=1), color="k", lw=2.2, label="|F|")
-    for i, (a, col) in enumerate(zip("xyz", ("tab:blue", "tab:orange", "tab:green"), strict=True)):
-        ax.plot(t, F[:, i], color=col, lw=1.2, label=f"F{a} (base frame)")
-    ax.axhline(0, color="0.6", lw=0.6)
-    _segments(ax, result, names=True)
-    _finish(ax, "soil force on the tip [kN]")
+    plot_soil_force(ax, t, result.soil_force, after=lambda a: _segments(a, result, names=True))
     if result.soil is None:
         ax.set_xlabel("time t [s]")
     _title(
@@ -499,34 +478,15 @@ def _write_gif(plt, result, machine, path, frames=60, dpi=80):
     plt.close(fig)
 
 
-def save_figures(plt, makers, out, dpi, progress, *args) -> list[Path]:
-    """Draw ``make(plt, *args)`` for each (file name, make) in `makers` (None skips), save it in
-    `out`, close it, and call ``progress(name)``; returns the paths written."""
-    written = []
-    for name, make in makers:
-        if make is None:
-            continue
-        fig = make(plt, *args)
-        path = out / name
-        try:
-            fig.savefig(path, dpi=dpi)
-        finally:
-            plt.close(fig)
-        written.append(path)
-        if progress is not None:
-            progress(name)
-    return written
-
-
 def write_figures(
-    result, machine, out_dir, gif=False, progress=None, *, gif_frames=60, dpi=_DPI
+    result, machine, out_dir, gif=False, progress=None, *, gif_frames=60, dpi=DPI
 ) -> list[Path]:
     """Write the cycle's figures into out_dir; returns the paths written, in order.
 
     ``progress``, if given, is called as ``progress(label)`` after each file. ``gif_frames``
     sets the number of frames of ``cycle.gif`` (written only when ``gif`` is true).
     """
-    plt = _plt()
+    plt = pyplot()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     makers = [

@@ -11,7 +11,6 @@ refused with an :class:`~backhoe.errors.InputError`.
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 
@@ -20,8 +19,19 @@ import numpy as np
 from backhoe.dynamics import api as dyn
 from backhoe.errors import InputError
 from backhoe.hydraulics.geometry import cylinder_kinematics
-from backhoe.report.cycle import CYLINDER_NAMES, _table
-from backhoe.report.cycle_figures import _CYL_COLORS, _JOINT_COLORS, _finish, _plt, save_figures
+from backhoe.report.common import (
+    CYL_COLORS,
+    CYLINDER_NAMES,
+    DPI,
+    finish,
+    joint_color,
+    plot_joints,
+    plot_soil_force,
+    pyplot,
+    save_figures,
+    write_columns,
+)
+from backhoe.report.common import table as _table
 
 __all__ = ["sim_json", "write_sim_csv", "sim_summary", "write_sim_figures"]
 
@@ -143,16 +153,8 @@ def write_sim_csv(result, machine, path) -> Path:
     hydraulics); ``soil_fx`` ... [N] (base frame), ``payload_volume [m^3]``, ``energy [J]``.
     """
     _single(result, "the CSV")
-    path = Path(path)
-    cols = _csv_columns(result, machine)
-    data = np.column_stack([np.asarray(v, dtype=float) for _, v in cols])
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow([h for h, _ in cols])
-        for row in data:
-            w.writerow([repr(float(x)) for x in row])
-    return path
+    cols = [(h, np.asarray(v, dtype=float)) for h, v in _csv_columns(result, machine)]
+    return write_columns(path, cols)
 
 
 def _capacities(machine):
@@ -275,16 +277,16 @@ def _fig_tracking(plt, result, machine, title):
     )
     err = np.degrees(result.q_ref - result.q)
     for i, j in enumerate(machine.joint_names):
-        col = _JOINT_COLORS[i - n + 4]
+        col = joint_color(machine, i)
         ax = axes[i, 0]
         ax.plot(t, np.degrees(result.q_ref[:, i]), color="0.25", lw=2.6, label="reference q_ref")
         ax.plot(t, np.degrees(result.q[:, i]), color=col, lw=1.2, ls="--", label="simulated q")
-        _finish(ax, f"{j} angle [deg]", legend=False)
+        finish(ax, f"{j} angle [deg]", legend=False)
         ax.legend(fontsize=8, loc="best")
         ax = axes[i, 1]
         ax.plot(t, err[:, i], color=col, lw=1.2)
         ax.axhline(0, color="0.6", lw=0.6)
-        _finish(ax, f"{j} error q_ref - q [deg]", legend=False)
+        finish(ax, f"{j} error q_ref - q [deg]", legend=False)
     axes[0, 0].set_title("joint angle: reference and simulated", fontsize=10)
     axes[0, 1].set_title("tracking error", fontsize=10)
     for ax in axes[-1]:
@@ -297,15 +299,8 @@ def _fig_joints(plt, result, machine, title):
 
     t = result.t
     fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True, constrained_layout=True)
-    for ax, (y, label) in zip(
-        axes,
-        ((np.degrees(result.q), "angle q [deg]"), (np.degrees(result.qd), "rate qd [deg/s]")),
-        strict=True,
-    ):
-        for i, j in enumerate(machine.joint_names):
-            ax.plot(t, y[:, i], color=_JOINT_COLORS[i - machine.n + 4], label=j)
-        _finish(ax, label, legend=ax is axes[0])
-    axes[-1].set_xlabel("time t [s]")
+    panels = ((np.degrees(result.q), "angle q [deg]"), (np.degrees(result.qd), "rate qd [deg/s]"))
+    plot_joints(axes, t, panels, machine)
     title(fig, "joint motion")
     return fig
 
@@ -318,11 +313,11 @@ def _fig_torques(plt, result, machine, title):
         n, 1, figsize=(10, 2.3 * n + 1), sharex=True, squeeze=False, constrained_layout=True
     )
     for i, (ax, j) in enumerate(zip(axes[:, 0], machine.joint_names, strict=True)):
-        col = _JOINT_COLORS[i - n + 4]
+        col = joint_color(machine, i)
         ax.plot(t, result.tau_command[:, i] / 1e3, color="0.55", lw=2.6, label="commanded")
         ax.plot(t, result.tau[:, i] / 1e3, color=col, lw=1.2, label="applied (after limits)")
         ax.axhline(0, color="0.6", lw=0.6)
-        _finish(ax, f"{j} torque [kN m]", legend=False)
+        finish(ax, f"{j} torque [kN m]", legend=False)
         ax.legend(fontsize=8, loc="best")
     axes[-1, 0].set_xlabel("time t [s]")
     title(fig, "joint torque, commanded and applied")
@@ -342,7 +337,7 @@ def _fig_cylinders(plt, result, machine, title):
         cmd[ok] = result.tau_command[ok, k:] / ds / 1e3
     fig, axes = plt.subplots(3, 1, figsize=(10, 8), sharex=True, constrained_layout=True)
     for i, (ax, c) in enumerate(zip(axes, CYLINDER_NAMES, strict=True)):
-        col = _CYL_COLORS[c]
+        col = CYL_COLORS[c]
         ax.plot(t, cmd[:, i], color="0.6", lw=2.6, label="commanded force")
         ax.plot(t, f[:, i], color=col, lw=1.2, label="applied force")
         ax.axhline(
@@ -350,7 +345,7 @@ def _fig_cylinders(plt, result, machine, title):
         )
         ax.axhline(-pull[i] / 1e3, color=col, ls="-.", lw=1.0, label=f"pull capacity {pull[i] / 1e3:.1f} kN")  # fmt: skip
         ax.axhline(0, color="0.6", lw=0.6)
-        _finish(ax, f"{c} cylinder force [kN]\n(> 0 pushes)")
+        finish(ax, f"{c} cylinder force [kN]\n(> 0 pushes)")
     axes[-1].set_xlabel("time t [s]")
     title(fig, "cylinder forces and their limits at relief pressure")
     return fig
@@ -359,19 +354,13 @@ def _fig_cylinders(plt, result, machine, title):
 def _fig_soil(plt, result, machine, title):
 
     t = result.t
-    F = result.soil_force / 1e3
     fig, (ax, axp) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True, constrained_layout=True)
-    ax.plot(t, np.linalg.norm(F, axis=1), color="k", lw=2.2, label="|F|")
-    for i, (a, col) in enumerate(zip("xyz", ("tab:blue", "tab:orange", "tab:green"), strict=True)):
-        if i < 2 or np.any(F[:, i] != 0):
-            ax.plot(t, F[:, i], color=col, lw=1.2, label=f"F{a} (base frame)")
-    ax.axhline(0, color="0.6", lw=0.6)
-    _finish(ax, "soil force on the tip [kN]")
+    plot_soil_force(ax, t, result.soil_force)
     axp.plot(t, result.payload_volume * 1e3, color="tab:olive", lw=1.6, label="payload volume")
     if machine.bucket is not None:
         cap = machine.bucket.heaped_capacity * 1e3
         axp.axhline(cap, color="tab:olive", ls="--", lw=1.0, label=f"heaped capacity {cap:.1f} L")
-    _finish(axp, "payload in the bucket [L]")
+    finish(axp, "payload in the bucket [L]")
     axp.set_xlabel("time t [s]")
     title(fig, "soil force and payload")
     return fig
@@ -391,17 +380,17 @@ def _fig_energy(plt, result, machine, title):
     ax.plot(t, E / 1e3, color="k", lw=2.2, label="total (kinetic + potential)")
     ax.plot(t, K / 1e3, color="tab:blue", lw=1.2, label="kinetic")
     ax.plot(t, P / 1e3, color="tab:green", lw=1.2, label="potential")
-    _finish(ax, "energy [kJ]")
+    finish(ax, "energy [kJ]")
     axd.plot(t, E - E[0], color="tab:red", lw=1.4, label="E(t) - E(0)")
     axd.axhline(0, color="0.6", lw=0.6)
-    _finish(axd, "energy change [J]\n(end stops, friction,\nintegration error)")
+    finish(axd, "energy change [J]\n(end stops, friction,\nintegration error)")
     axd.set_xlabel("time t [s]")
     title(fig, "mechanical energy")
     return fig
 
 
 def write_sim_figures(
-    result, machine, out_dir, progress=None, *, cycle_name=None, controller=None, dpi=110
+    result, machine, out_dir, progress=None, *, cycle_name=None, controller=None, dpi=DPI
 ) -> list[Path]:
     """Write the figures of one simulated run into out_dir; returns the paths written, in order.
 
@@ -415,7 +404,7 @@ def write_sim_figures(
     """
 
     _single(result, "the figures")
-    plt = _plt()
+    plt = pyplot()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     passive = result.q_ref is None
