@@ -2,6 +2,7 @@
 derivatives, limits), the seed paper's section IX profile, Cartesian and cylinder segments, cycle
 file errors, and the cycle analysis (torques, energy balance, power)."""
 
+import dataclasses
 import math
 import re
 
@@ -19,6 +20,8 @@ CYCLES = [
     ("mini-backhoe", "work-cycle"),
     ("mini-backhoe-swing", "work-cycle-swing"),
 ]
+# cycles without constant loads (trench-dig is meant for a soil model) are only sampled here
+SAMPLED = [*CYCLES, ("mini-backhoe", "trench-dig")]
 
 # The work cycle's start pose (work-cycle.toml): tip on the ground at about (1.85, -0.60) m.
 START_DEG = [22.452, 278.730, 353.818]
@@ -152,7 +155,7 @@ def test_trapezoid_timing_edge_cases():
 # --- sampled cycles --------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("machine_name, cycle", CYCLES)
+@pytest.mark.parametrize("machine_name, cycle", SAMPLED)
 def test_sampled_cycle_is_continuous_and_at_rest_between_segments(machines, machine_name, cycle):
     m = machines[machine_name]
     tr = backhoe.sample_cycle(m, cycle, dt=0.01)
@@ -173,7 +176,7 @@ def test_sampled_cycle_is_continuous_and_at_rest_between_segments(machines, mach
             assert np.all(jump <= 0.5 * acc * h**2 * 1.05 + 1e-12), tr.segment_names[idx]
 
 
-@pytest.mark.parametrize("machine_name, cycle", CYCLES)
+@pytest.mark.parametrize("machine_name, cycle", SAMPLED)
 @pytest.mark.parametrize("dt", [0.01, 0.004])
 def test_sampled_rates_and_accelerations_match_finite_differences(
     machines, machine_name, cycle, dt
@@ -207,7 +210,7 @@ def test_sampled_rates_and_accelerations_match_finite_differences(
         assert err_v.max() <= 2 * h * scale_a, name
 
 
-@pytest.mark.parametrize("machine_name, cycle", CYCLES)
+@pytest.mark.parametrize("machine_name, cycle", SAMPLED)
 def test_every_sample_within_joint_limits(machines, machine_name, cycle):
     m = machines[machine_name]
     tr = backhoe.sample_cycle(m, cycle, dt=0.01)
@@ -508,7 +511,9 @@ def test_unknown_cycle_name():
 
 
 def test_builtin_cycle_names():
-    assert {"paper-dig", "work-cycle", "work-cycle-swing"} <= set(backhoe.cycle_names())
+    assert {"paper-dig", "work-cycle", "work-cycle-swing", "trench-dig"} <= set(
+        backhoe.cycle_names()
+    )
 
 
 # --- cycle analysis --------------------------------------------------------------------------
@@ -595,12 +600,22 @@ def test_cylinder_target_beyond_stroke_names_segment_cylinder_and_stroke(mini):
 
 
 def test_energy_balance_holds_under_the_paper_conventions(mini):
-    """With gravity's sign flipped (paper conventions) the potential flips too."""
-    r = analyze_cycle(mini, "paper-dig", dt=0.01, conventions="paper")
+    """With gravity's sign flipped (paper conventions) the potential flips too (a machine
+    without hydraulics: the paper's torques are not turned into cylinder forces)."""
+    plain = dataclasses.replace(mini, hydraulics=None)
+    r = analyze_cycle(plain, "paper-dig", dt=0.01, conventions="paper")
     e = {k: v[-1] for k, v in r.energy.items()}
     lhs = e["actuator_work"]
     rhs = e["kinetic"] + e["potential"] + e["soil_work"]
     assert abs(lhs - rhs) <= 1e-3 * abs(lhs)
+
+
+def test_paper_conventions_are_refused_before_any_cylinder_force(mini):
+    """The paper's torque signs (gravity flipped, eq. (14) load) are no cylinder loads."""
+    with pytest.raises(backhoe.BackhoeError) as err:
+        analyze_cycle(mini, "paper-dig", dt=0.1, conventions="paper")
+    msg = _one_line(err)
+    assert "'paper'" in msg and "cylinder forces" in msg and "'physical'" in msg
 
 
 def test_hydraulic_power_is_driving_power(mini):

@@ -169,3 +169,49 @@ def test_cli_cycle_with_soil(capsys):
         ["cycle", "--machine", "mini-backhoe", "--cycle", "work-cycle", "--terrain", "flat:0"]
     )
     assert code == 2 and "`--terrain` goes with `--soil`" in capsys.readouterr().err
+
+
+# --- trench-dig: the quick start's main job ---------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def trench(mini):
+    return analyze_cycle(mini, "trench-dig", dt=0.01, soil="loam", terrain="flat:-0.6")
+
+
+def test_trench_dig_in_loam_stays_within_the_relief_pressures(mini, trench):
+    """The relief valves cap every chamber at 21 MPa (mini-backhoe.toml): a cycle the machine can
+    do keeps every cap and rod pressure below it at every sample."""
+    relief = np.array([c.relief_pressure for c in mini.hydraulics.cylinders])
+    cyl = trench.cylinders
+    assert np.all(cyl.cap_pressure < relief) and np.all(cyl.rod_pressure < relief)
+    assert trench.within_relief is True
+    assert all(r.share == 0.0 and r.ratio < 1.0 for r in trench.relief)
+
+
+def test_trench_dig_cuts_0_2_m_fills_the_bucket_and_empties_it(mini, trench):
+    sp = trench.soil
+    assert sp.depth.max() == pytest.approx(0.20, abs=1e-9)  # trench-dig.toml: cut at y = -0.80 m
+    assert sp.payload_volume.max() == pytest.approx(mini.bucket.heaped_capacity)
+    assert sp.payload_mass[-1] == 0.0
+    names = trench.trajectory.segment_names
+    seg = trench.trajectory.segment
+    cutting_segments = {names[i] for i in np.unique(seg[sp.cutting])}
+    assert cutting_segments <= {"penetrate", "drag", "curl"}
+    dump = seg == names.index("dump")
+    assert np.all(trench.tip[dump, 1] > -0.6 + 0.75)  # trench-dig.toml: >= 0.75 m above grade
+
+
+def test_work_cycle_in_loam_reports_its_relief_exceedance(mini, dig):
+    """work-cycle's 0.3 m cut in loam asks the bucket cylinder for more than relief; the share of
+    time over relief is the time-weighted count of the samples above it."""
+    r = {x.cylinder: x for x in dig.relief}
+    assert dig.within_relief is False and r["bucket"].exceeded
+    cyl, t = dig.cylinders, dig.t
+    p = np.maximum(cyl.cap_pressure[:, 2], cyl.rod_pressure[:, 2])
+    over = p > mini.hydraulics.cylinders[2].relief_pressure
+    step = np.diff(t).max()
+    assert r["bucket"].share * t[-1] == pytest.approx(over.sum() * step, abs=2 * step)
+    k = int(np.argmax(p))
+    assert r["bucket"].t == t[k] and r["bucket"].pressure == p[k]
+    assert r["bucket"].ratio == pytest.approx(p[k] / 21e6, rel=1e-12)  # 21 MPa relief
