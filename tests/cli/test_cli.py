@@ -257,3 +257,76 @@ def test_cylinders_without_hydraulics(capsys, tmp_path):
     path.write_text(preset_text().split("\n[hydraulics]")[0])
     code, out, err = run(capsys, "breakout", "--machine", str(path))
     assert code == 2 and "no [hydraulics] section" in err
+
+
+# --- cycle, breakout and cylinders: limits first, no leaking conventions ------------------------
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["torques", "--machine", "mini-backhoe", "--state", "paper-breakout", "--conventions",
+          "paper", "--cylinders"], "`--cylinders` needs physical torques"),
+        (["cycle", "--machine", "mini-backhoe", "--cycle", "paper-dig", "--conventions", "paper"],
+         "cannot turn them into cylinder forces"),
+        (["cycle", "--machine", "mini-backhoe", "--cycle", "paper-dig", "--gif"],
+         "`--gif` writes into the report folder"),
+        (["breakout", "--machine", "mini-backhoe", "--q", "15", "100", "360", "--deg"],
+         "arm angle 100.000 deg is outside its stroke"),
+    ],
+)  # fmt: skip
+def test_hydraulic_misuse_is_a_one_line_error(capsys, argv, match):
+    code, out, err = run(capsys, *argv)
+    assert code == 2 and match in err and err.count("\n") == 1 and out == ""
+
+
+def test_cycle_summary_leads_with_the_relief_exceedance(capsys):
+    import backhoe
+
+    code, out, err = run(capsys, "cycle", "--machine", "mini-backhoe", "--cycle", "paper-dig")
+    assert code == 0, err
+    lines = out.splitlines()
+    assert lines[1].startswith("within relief pressures: NO, 2 of 3 cylinders")
+    m = backhoe.load_machine("mini-backhoe")
+    r = {x.cylinder: x for x in backhoe.analyze_cycle(m, "paper-dig", dt=0.01).relief}
+    rows = {ln.split()[0]: ln.split() for ln in lines[4:6]}
+    assert set(rows) == {"arm", "bucket"}  # the boom stays below relief
+    for c, cols in rows.items():
+        assert cols[1] == f"{r[c].share * 100:.1f}" and cols[2] == f"{r[c].t:.2f}"
+        assert cols[-1] == f"{r[c].ratio:.2f}" and float(cols[-1]) > 1.0
+
+
+def test_quick_start_cycle_is_within_relief(capsys, tmp_path):
+    argv = ["cycle", "--machine", "mini-backhoe", "--cycle", "trench-dig", "--soil", "loam",
+            "--terrain", "flat:-0.6"]  # fmt: skip
+    code, out, err = run(capsys, *argv, "--json")
+    assert code == 0, err
+    d = json.loads(out)
+    assert list(d)[:2] == ["within_relief", "relief"] and d["within_relief"] is True
+    assert [x["cylinder"] for x in d["relief"]] == ["boom", "arm", "bucket"]
+    p = np.maximum(d["cylinders"]["cap_pressure"], d["cylinders"]["rod_pressure"])  # (N, 3)
+    relief = 21e6  # Pa, mini-backhoe.toml: every circuit
+    for i, x in enumerate(d["relief"]):
+        assert x["share_of_time"] == 0.0 and x["worst"]["pressure"] == p[:, i].max()
+        assert (
+            x["worst"]["ratio"] == pytest.approx(p[:, i].max() / relief) and p[:, i].max() < relief
+        )
+    code, out, err = run(capsys, *argv, "--out", str(tmp_path))
+    assert code == 0 and out.splitlines()[1].startswith("within relief pressures: yes")
+    assert (tmp_path / "cycle.csv").exists() and (tmp_path / "cylinders.png").exists()
+
+
+def test_breakout_table_leads_with_the_data_sheet_figures(capsys):
+    import backhoe
+
+    code, out, err = run(capsys, "breakout", "--machine", "mini-backhoe")
+    assert code == 0, err
+    rows = out.splitlines()[3:]
+    m = backhoe.load_machine("mini-backhoe")
+    bucket = backhoe.hydraulics.ratings.positioned_digging_force(m, kind="bucket")
+    arm = backhoe.hydraulics.ratings.positioned_digging_force(m, kind="arm")
+    assert rows[0].startswith("ISO 6015 bucket digging force") and "SAE J1179 3.3.1" in rows[0]
+    assert f"{bucket.force / 1e3:.2f}" in rows[0]
+    assert rows[1].startswith("ISO 6015 arm crowd force") and "SAE J1179 3.3.2" in rows[1]
+    assert f"{arm.force / 1e3:.2f}" in rows[1]
+    assert all("envelope" in r for r in rows[2:4])

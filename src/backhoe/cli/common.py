@@ -13,6 +13,7 @@ from tqdm import tqdm
 
 from backhoe.errors import InputError
 from backhoe.model.loads import ResistiveForce
+from backhoe.report.common import table as table_lines
 
 __all__ = ["Parser", "floats", "pose", "table", "out_dir", "progress"]
 
@@ -35,9 +36,8 @@ def floats(name: str, values, n: int, machine_name: str, joints) -> np.ndarray:
 
 
 def table(header, rows) -> str:
-    widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
-    line = lambda r: "  ".join(str(c).rjust(w) for c, w in zip(r, widths, strict=True))  # noqa: E731
-    return "\n".join([line(header), "  ".join("-" * w for w in widths), *map(line, rows)])
+    """A plain-text table (report.common.table) as one string."""
+    return "\n".join(table_lines(header, rows))
 
 
 def out_dir(path):

@@ -73,6 +73,39 @@ def cmd_cylinders(args) -> int:
     return 0
 
 
+# what each rating's pose follows: the data-sheet figures come first
+_POSE_RULES = {
+    "bucket": "SAE J1179 3.3.1 pose: bucket cylinder at its largest moment",
+    "arm": "SAE J1179 3.3.2 pose: arm, bucket cylinders at their largest moments",
+    "envelope": "envelope: the largest anywhere in the joint ranges",
+    "given": "the pose given (--q)",
+}
+_KINDS = (("bucket_digging_force", "bucket"), ("arm_crowd_force", "arm"))
+
+
+def _breakout_rows(out, standard, at_pose):
+    """Table rows: the data-sheet (positioned) figures, then the envelope."""
+    point = "lip" if standard == "ISO 6015" else "tooth tips"
+    rows = []
+
+    def row(label, r, rule):
+        rows.append(
+            [f"{standard} {label} (at the {point})", f"{r['force'] / 1e3:.2f}", r["limited_by"],
+             f"{r['radius']:.3f}", ", ".join(f"{x:.1f}" for x in r["q_deg"]), rule]
+        )  # fmt: skip
+
+    for key, kind in _KINDS:
+        label = key.replace("_", " ")
+        if at_pose:
+            row(label, out[key], _POSE_RULES["given"])
+        else:
+            row(label, out[key]["positioned"], _POSE_RULES[kind])
+    if not at_pose:
+        for key, _ in _KINDS:
+            row(key.replace("_", " "), out[key], _POSE_RULES["envelope"])
+    return rows
+
+
 def cmd_breakout(args) -> int:
     machine = load_machine(args.machine)
     standard = {"iso-6015": "ISO 6015", "sae-j1179": "SAE J1179"}[args.standard]
@@ -81,32 +114,23 @@ def cmd_breakout(args) -> int:
         q = floats("q", args.q, machine.n, machine.name, machine.joint_names)
         q = np.radians(q) if args.deg else q
     out = {"machine": machine.name, "standard": standard}
-    for key, kind in (("bucket_digging_force", "bucket"), ("arm_crowd_force", "arm")):
+    for key, kind in _KINDS:
         if q is None:
             r = ratings.max_digging_force(machine, kind=kind, standard=standard)
-            out[key] = r.as_dict()
+            out[key] = {**r.as_dict(), "pose_rule": _POSE_RULES["envelope"]}
             pos = ratings.positioned_digging_force(machine, kind=kind, standard=standard)
-            out[key]["positioned"] = pos.as_dict()
+            out[key]["positioned"] = {**pos.as_dict(), "pose_rule": _POSE_RULES[kind]}
         else:
-            out[key] = ratings.digging_force(machine, q, kind=kind, standard=standard).as_dict()
+            r = ratings.digging_force(machine, q, kind=kind, standard=standard)
+            out[key] = {**r.as_dict(), "pose_rule": _POSE_RULES["given"]}
     out["at"] = "maximum over the joint ranges" if q is None else "the given pose"
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
-    print(f"{standard} tool forces of '{machine.name}' ({out['at']}):")
-    rows = []
-    for key in ("bucket_digging_force", "arm_crowd_force"):
-        for label, r in (
-            (key.replace("_", " "), out[key]),
-            ("  positioned (SAE J1179 3.3)", out[key].get("positioned")),
-        ):
-            if r is None:
-                continue
-            rows.append(
-                [label, f"{r['force']:.1f}", r["limited_by"], f"{r['radius']:.4f}",
-                 ", ".join(f"{x:.2f}" for x in r["q_deg"])]
-            )  # fmt: skip
-    print(table(["rating", "force [N]", "limited by", "radius [m]", "pose [deg]"], rows))
+    what = "data-sheet figures first, then the envelope" if q is None else "at the given pose"
+    print(f"{standard} tool forces of '{machine.name}' ({what}; relief pressure, no gravity):")
+    header = ["rating", "force [kN]", "limited by", "radius [m]", "pose [deg]", "follows"]
+    print(table(header, _breakout_rows(out, standard, q is not None)))
     return 0
 
 

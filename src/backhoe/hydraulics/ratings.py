@@ -33,7 +33,7 @@ from scipy.optimize import minimize_scalar
 
 from backhoe.batching import joint_batches
 from backhoe.errors import InputError
-from backhoe.hydraulics.api import _kin
+from backhoe.hydraulics.api import _kin, joint_limits
 from backhoe.kinematics.chain import frames
 
 __all__ = [
@@ -168,6 +168,18 @@ def _ratings(machine, q, kind, standard):
     )
 
 
+def _check_reachable(machine, q) -> None:
+    """A rating needs a pose the cylinders can hold: every joint inside :func:`joint_limits`."""
+    lim = joint_limits(machine)
+    for j, name in enumerate(machine.joint_names):
+        if not lim[j, 0] - 1e-9 <= q[j] <= lim[j, 1] + 1e-9:
+            raise InputError(
+                f"`q` {name} angle {np.degrees(q[j]):.3f} deg is outside its stroke and joint "
+                f"limits {np.degrees(lim[j]).round(3).tolist()} deg; a rating needs a pose the "
+                "cylinders can reach"
+            )
+
+
 def digging_force(machine, q, kind: str = "bucket", standard: str = "ISO 6015") -> DiggingForce:
     """The tool-force rating at one pose.
 
@@ -180,11 +192,14 @@ def digging_force(machine, q, kind: str = "bucket", standard: str = "ISO 6015") 
         (about the arm pivot).
     standard : {"ISO 6015", "SAE J1179"}
         ISO 6015 rates at the bucket lip (tooth_length inside the tip), SAE J1179 at the tips.
+
+    A pose outside the joint ranges the strokes allow (:func:`joint_limits`) is an InputError.
     """
     _check(kind, standard)
     b, single, N = joint_batches(machine, q=q)
     if N != 1:
         raise InputError(f"`q` must be one pose of shape ({machine.n},); got {np.shape(q)}")
+    _check_reachable(machine, b["q"][0])
     out = _ratings(machine, b["q"], kind, standard)
     names = ("boom", "arm", "bucket")
     return DiggingForce(
