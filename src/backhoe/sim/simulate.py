@@ -38,6 +38,7 @@ from backhoe.batching import joint_batches
 from backhoe.dynamics import api as dyn
 from backhoe.dynamics import lagrange
 from backhoe.errors import InputError
+from backhoe.model.constants import STANDARD_GRAVITY
 
 __all__ = ["SimulationResult", "simulate", "INTEGRATORS", "end_stop_stiffness", "STOP_OMEGA"]
 
@@ -136,7 +137,7 @@ class _Plant:
             self.unit = dataclasses.replace(
                 machine, mass=np.r_[np.zeros(n - 1), 1.0], com=com, inertia=np.zeros((n, 3, 3))
             )
-            self.density = soil.gamma / 9.80665 if hasattr(soil, "gamma") else 0.0
+            self.density = soil.gamma / STANDARD_GRAVITY if hasattr(soil, "gamma") else 0.0
             self.capacity = machine.bucket.heaped_capacity
 
     @functools.cached_property

@@ -31,11 +31,11 @@ import numpy as np
 
 from backhoe.errors import InputError
 from backhoe.kinematics.chain import frames
+from backhoe.model.constants import STANDARD_GRAVITY
 from backhoe.soil.models import BucketGeometry, soil_force
 
 __all__ = ["Terrain", "parse_terrain", "SoilAlongPath", "soil_along_path", "soil_state"]
 
-G0 = 9.80665  # m/s^2, to turn unit weight into density for the payload's mass
 # Below this rake the plate lies nearly along the surface: the bucket scoops rather than cuts, and
 # the wedge models diverge (N factors grow like cot(alpha)); such samples count as not cutting.
 MIN_RAKE = np.radians(20.0)
@@ -226,7 +226,7 @@ def soil_along_path(
     gamma = getattr(soil, "gamma", None)  # the constant model has no soil weight: no payload
     r_lip = machine.a[-1] - (machine.hydraulics.tooth_length if machine.hydraulics else 0.0)
     surcharge = (gamma or 0.0) * payload / (bucket.width * r_lip)
-    payload_mass = (gamma / G0) * payload if gamma is not None else np.zeros(N)
+    payload_mass = (gamma / STANDARD_GRAVITY) * payload if gamma is not None else np.zeros(N)
     res = soil_force(
         model, soil, np.where(cutting, depth, 0.0), bucket.width, rake_ok,
         surcharge=surcharge, bucket=BucketGeometry.of(bucket) if model in ("balovnev", "zelenin") else None,

@@ -36,6 +36,7 @@ from typing import NamedTuple
 import numpy as np
 
 from backhoe.errors import InputError
+from backhoe.model.constants import STANDARD_GRAVITY
 from backhoe.model.loads import ResistiveForce
 
 __all__ = [
@@ -52,7 +53,6 @@ __all__ = [
 
 MODELS = ("mckyes", "balovnev", "zelenin", "constant")
 
-KGF = 9.80665  # N per kilogram-force (standard gravity), for Zelenin's kgf formula
 
 _BETA_GRID = 721  # grid points over (0, pi/2) for the FEE failure angle, then parabolic refinement
 
@@ -757,6 +757,6 @@ def soil_force(
         k = bucket.zelenin_coefficient
     h_cm = 100.0 * d_eff
     p_kgf = p.blow_count * h_cm**1.35 * (1 + 2.6 * w) * (1 + 0.0075 * np.degrees(a)) * k
-    fh = np.where(cutting, KGF * p_kgf, 0.0)
+    fh = np.where(cutting, STANDARD_GRAVITY * p_kgf, 0.0)
     nan = np.full(shape, np.nan)
     return _result(model, fh, -fh * _cot(ad), nan, {"zelenin": fh}, shape=shape)

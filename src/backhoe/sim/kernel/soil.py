@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from backhoe.model.constants import STANDARD_GRAVITY
 from backhoe.soil.models import BucketGeometry
 
 # model codes
@@ -178,11 +179,11 @@ def cutting_force(P, d, alpha, q, warm):
         t3 = d * a3 * (2 * s + 4 * ls * math.tan(de)) * (g * d / 2 + ccot + q)
         fh = t1 + t2 + t3
         return fh, -fh * cot_ad, math.nan
-    # zelenin (kgf: 9.80665 N)
+    # zelenin: the formula gives kgf
     p_kgf = (
         P[_BLOW] * (100.0 * d) ** 1.35 * (1 + 2.6 * w) * (1 + 0.0075 * math.degrees(alpha)) * P[_ZK]
     )
-    fh = 9.80665 * p_kgf
+    fh = STANDARD_GRAVITY * p_kgf
     return fh, -fh * cot_ad, math.nan
 
 
