@@ -330,3 +330,31 @@ def test_breakout_table_leads_with_the_data_sheet_figures(capsys):
     assert rows[1].startswith("ISO 6015 arm crowd force") and "SAE J1179 3.3.2" in rows[1]
     assert f"{arm.force / 1e3:.2f}" in rows[1]
     assert all("envelope" in r for r in rows[2:4])
+
+
+def test_readme_quick_start_runs_and_says_what_it_prints(capsys, tmp_path):
+    """README's Quick start: exactly two commands, the first the main job; what the README says
+    about its output is what it prints."""
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).parents[2] / "README.md").read_text("utf-8")
+    block = readme.split("## Quick start", 1)[1].split("```sh\n", 1)[1].split("```", 1)[0]
+    lines = block.strip().splitlines()
+    assert len(lines) == 2 and lines[1] == "pip install '.[test]' && python -m pytest"
+    install, job = lines[0].split(" && ")
+    assert install == "pip install ." and job.startswith("backhoe cycle ")
+    argv = job.split()[1:]
+    argv[argv.index("--out") + 1] = str(tmp_path / "backhoe-report")
+    code, out, err = run(capsys, *argv)
+    assert code == 0, err
+    words = " ".join(readme.split())
+    said = re.search(r"Here it does: `([^`]+)`", words).group(1)
+    assert out.splitlines()[1] == said
+    soil = out.split("soil (mckyes): ")[1]
+    claim = re.search(r"peak soil force [\d.]+ kN", words).group(0)
+    assert soil.startswith(claim)
+    assert "(depth 0.200 m" in soil and "(45.0 L)" in soil  # README: full 0.200 m, 45 L
+    for name in ("cycle.csv", "joints.png", "torques.png", "cylinders.png", "power.png",
+                 "soil.png", "poses.png"):  # fmt: skip
+        assert (tmp_path / "backhoe-report" / name).stat().st_size > 0
