@@ -186,3 +186,38 @@ def test_figures_without_hydraulics(mini3, tmp_path):
     paths = write_figures(result, plain, tmp_path)
     assert "cylinders.png" not in [p.name for p in paths]
     assert all(p.read_bytes()[:8] == PNG for p in paths)
+
+
+def test_shared_csv_writer_keeps_integers_and_exact_floats(tmp_path):
+    from backhoe.report.common import write_columns
+
+    x = np.array([0.1, 1 / 3, -2.5e-17])
+    path = write_columns(tmp_path / "a.csv", [("x [m]", x), ("segment", np.array([0, 1, 1]))])
+    rows = list(csv.reader(path.open()))
+    assert rows[0] == ["x [m]", "segment"] and [r[1] for r in rows[1:]] == ["0", "1", "1"]
+    np.testing.assert_array_equal([float(r[0]) for r in rows[1:]], x)  # repr round-trips
+
+
+def test_shared_table_aligns_columns():
+    from backhoe.report.common import table
+
+    lines = table(["name", "value"], [["boom", "1.5"], ["bucket", "-12.25"]])
+    assert lines[0] == "name     value" and lines[1] == "------  ------"
+    assert lines[2] == "boom       1.5" and lines[3] == "bucket  -12.25"
+
+
+def test_summary_leads_with_the_relief_check(result3, mini3):
+    """paper-dig asks the arm and bucket cylinders for more than their 21 MPa relief."""
+    lines = summary_table(result3, mini3).splitlines()
+    assert lines[1].startswith("within relief pressures: NO")
+    over = {r.cylinder for r in result3.relief if r.exceeded}
+    assert over == {"arm", "bucket"}
+    cyl = result3.cylinders
+    p = np.maximum(cyl.cap_pressure, cyl.rod_pressure)
+    assert {c for i, c in enumerate(("boom", "arm", "bucket")) if p[:, i].max() > 21e6} == over
+    d = result_json(result3, mini3)
+    assert d["within_relief"] is False and [x["exceeded"] for x in d["relief"]] == [
+        False,
+        True,
+        True,
+    ]

@@ -137,7 +137,7 @@ def _limits_json(result) -> dict:
     }
 
 
-def _csv_columns(result, machine):
+def _cycle_columns(result, machine):
     """[(header, (N,) array)] in column order."""
     traj = result.trajectory
     names = machine.joint_names
@@ -182,7 +182,7 @@ def write_csv(result, machine, path) -> Path:
     ``joint_power [W]``, ``hydraulic_power [W]``, the cumulative energies [J], ``tip_x`` ...
     [m] and ``soil_fx`` ... [N] in the base frame, and the segment index.
     """
-    return write_columns(path, _csv_columns(result, machine))
+    return write_columns(path, _cycle_columns(result, machine))
 
 
 def relief_lines(result) -> list[str]:

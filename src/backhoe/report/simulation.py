@@ -120,7 +120,7 @@ def sim_json(result, machine, cycle_name, controller) -> dict:
     return out
 
 
-def _csv_columns(result, machine):
+def _sim_columns(result, machine):
     names = machine.joint_names
     cols = [("t [s]", result.t)]
 
@@ -153,7 +153,7 @@ def write_sim_csv(result, machine, path) -> Path:
     hydraulics); ``soil_fx`` ... [N] (base frame), ``payload_volume [m^3]``, ``energy [J]``.
     """
     _single(result, "the CSV")
-    cols = [(h, np.asarray(v, dtype=float)) for h, v in _csv_columns(result, machine)]
+    cols = [(h, np.asarray(v, dtype=float)) for h, v in _sim_columns(result, machine)]
     return write_columns(path, cols)
 
 
