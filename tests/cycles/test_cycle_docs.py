@@ -86,3 +86,16 @@ def test_paper_dig_tip_against_the_ground(mini, paper):
     quoted(
         f"(x = {x.min():.2f}-{x.max():.2f} m; the breakout tip is at x = {breakout_tip[0]:.3f} m)"
     )
+
+
+def test_trench_dig_geometry(mini):
+    tr = backhoe.sample_cycle(mini, "trench-dig")
+    tip = backhoe.tip_position(mini, tr.q)
+    seg = tr.segment
+    quoted(f"The tip enters at ({tip[0, 0]:.2f}, {tip[0, 1]:.2f}) m")
+    pen_end = tip[seg == 0][-1]
+    drag_end = tip[seg == 1][-1]
+    quoted(f"goes {tip[0, 1] - pen_end[1]:.2f} m down")
+    quoted(f"is dragged {pen_end[0] - drag_end[0]:.2f} m toward the machine at that depth")
+    phi = np.degrees(backhoe.bucket_angle(mini, tr.q))
+    quoted(f"the bucket turns {phi[0] - phi[seg == 0][-1]:.0f} deg toward the machine")
