@@ -185,6 +185,13 @@ def write_csv(result, machine, path) -> Path:
     return write_columns(path, _cycle_columns(result, machine))
 
 
+def _unloaded_note(result) -> list[str]:
+    """Say so when nothing loads the bucket: a soil cycle run without a soil model."""
+    if result.soil is None and all(load is None for load in result.trajectory.loads):
+        return ["no soil load: the cycle has no constant loads and no soil model was given"]
+    return []
+
+
 def relief_lines(result) -> list[str]:
     """The summary's first lines: whether the cycle stays within the relief pressures and, for
     each cylinder that does not, the share of time above relief and the worst instant."""
@@ -221,6 +228,7 @@ def summary_table(result, machine) -> str:
         *relief_lines(result),
         f"duration {t[-1] - t[0]:.3f} s, {t.size} samples, segments: "
         + ", ".join(traj.segment_names),
+        *_unloaded_note(result),
         "",
         "joint torque, peak |tau| (signed value) and when it occurs:",
     ]
