@@ -67,4 +67,4 @@ def synthetic_hydraulic_machine(name="mini-backhoe"):
 
     data = tomllib.loads(preset_text(name))
     data["hydraulics"] = tomllib.loads(SYNTHETIC_HYDRAULICS)["hydraulics"]
-    return backhoe.machine_from_dict(data, f"{name} + synthetic hydraulics")
+    return backhoe.machine_from_dict(data, source=f"{name} + synthetic hydraulics")

@@ -46,21 +46,6 @@ ORDER = ("machine", "cycle", "q", "qd", "qdd", "tau", "load", "soil", "dt", "q0"
 # merging. Each is an xfail(strict): once one passes, the test fails until it leaves this set.
 PENDING = {
     "backhoe.simulate",  # sim/simulate.py: positional controller/soil/dt, docstring entries
-    "backhoe.analyze_cycle",  # cycles/analysis.py: dt before soil, positional defaults
-    "backhoe.sample_cycle",  # cycles/sampling.py
-    "backhoe.load_cycle",  # cycles/spec.py
-    "backhoe.cycles.cycle_from_dict",  # cycles/spec.py
-    "backhoe.cycles.profile",  # cycles/sampling.py
-    "backhoe.cycles.trapezoid_timing",  # cycles/sampling.py
-    "backhoe.digging_force",  # hydraulics/ratings.py
-    "backhoe.max_digging_force",  # hydraulics/ratings.py
-    "backhoe.positioned_digging_force",  # hydraulics/ratings.py
-    "backhoe.load_machine",  # machines.py
-    "backhoe.machine_from_dict",  # machines.py
-    "backhoe.soil.soil_force",  # soil/models.py signature (surcharge, speed, bucket entries)
-    "backhoe.soil.load_soil",  # soil/presets.py
-    "backhoe.soil.soil_from_dict",  # soil/presets.py
-    "backhoe.cli.main",  # cli/main.py: argv=None positional
 }
 
 _ENTRY = re.compile(r"^(\*{0,2}\w+(?:\s*,\s*\*{0,2}\w+)*)\s*(?::\s*(.*))?$")

@@ -43,7 +43,7 @@ def load(design: Path):
     )
     data = tomllib.loads(text + "\n" + design.read_text(encoding="utf-8"))
     return backhoe.machine_from_dict(
-        data, f"mini-backhoe + {design}"
+        data, source=f"mini-backhoe + {design}"
     ), f"mini-backhoe + {design.name}"
 
 

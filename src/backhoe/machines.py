@@ -20,8 +20,21 @@ from backhoe.model.spec import MachineSpec
 __all__ = ["load_machine", "machine_from_dict", "preset_names"]
 
 
-def machine_from_dict(data: dict, source: str = "<dict>") -> Machine:
-    """Validate a parsed machine file (a dict as read from TOML) into a :class:`Machine`."""
+def machine_from_dict(data: dict, *, source: str = "<dict>") -> Machine:
+    """Validate a parsed machine file (a dict as read from TOML) into a :class:`Machine`.
+
+    Parameters
+    ----------
+    data : dict
+        The machine's fields as read from TOML (:class:`backhoe.model.spec.MachineSpec`).
+    source : str
+        Where the data came from, named in error messages.
+
+    Returns
+    -------
+    Machine
+        With its hydraulics attached and checked when the data has a hydraulics section.
+    """
     try:
         spec = MachineSpec.model_validate(data)
     except ValidationError as err:
@@ -40,6 +53,17 @@ def preset_names() -> list[str]:
 def load_machine(name_or_path: str | Path) -> Machine:
     """Load a built-in machine by name (e.g. ``"mini-backhoe"``) or a machine file by path.
 
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A name in :func:`preset_names` or a TOML machine file.
+
+    Returns
+    -------
+    Machine
+
+    Examples
+    --------
     >>> m = load_machine("mini-backhoe")
     >>> m.n, m.joint_names
     (3, ('boom', 'arm', 'bucket'))
@@ -48,4 +72,4 @@ def load_machine(name_or_path: str | Path) -> Machine:
         name_or_path, preset_folder(), kind="machine", builtin="built-in preset", label="preset",
         error=MachineFileError,
     )  # fmt: skip
-    return machine_from_dict(data, source)
+    return machine_from_dict(data, source=source)

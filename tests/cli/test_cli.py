@@ -12,7 +12,7 @@ from backhoe.cli.main import main
 
 def run(capsys, *argv):
     try:
-        code = main(list(argv))
+        code = main(argv=list(argv))
     except SystemExit as stop:  # argparse's own errors
         code = stop.code
     out = capsys.readouterr()

@@ -72,9 +72,9 @@ def test_profile_derivatives_match_finite_differences(kind, frac):
     tau = np.linspace(0.01, 0.99, 397)
     if kind == "trapezoid":  # stay clear of the kinks of dp at frac and 1 - frac
         tau = tau[(np.abs(tau - frac) > 1e-3) & (np.abs(tau - (1 - frac)) > 1e-3)]
-    p, dp, ddp = profile(kind, tau, frac)
-    pp, dpp, _ = profile(kind, tau + h, frac)
-    pm, dpm, _ = profile(kind, tau - h, frac)
+    p, dp, ddp = profile(kind, tau, accel_fraction=frac)
+    pp, dpp, _ = profile(kind, tau + h, accel_fraction=frac)
+    pm, dpm, _ = profile(kind, tau - h, accel_fraction=frac)
     np.testing.assert_allclose((pp - pm) / (2 * h), dp, atol=1e-7)
     np.testing.assert_allclose((dpp - dpm) / (2 * h), ddp, atol=1e-6)
 
@@ -82,7 +82,7 @@ def test_profile_derivatives_match_finite_differences(kind, frac):
 @pytest.mark.parametrize("frac", [0.1, 0.25, 0.4, 0.5])
 def test_trapezoid_cruise_rate_and_area(frac):
     tau = np.linspace(0.0, 1.0, 200001)
-    p, dp, ddp = profile("trapezoid", tau, frac)
+    p, dp, ddp = profile("trapezoid", tau, accel_fraction=frac)
     cruise = (tau > frac + 1e-9) & (tau < 1 - frac - 1e-9)
     v = 1.0 / (1.0 - frac)  # the cruise rate that makes the area under dp equal to 1
     if cruise.any():
@@ -91,14 +91,16 @@ def test_trapezoid_cruise_rate_and_area(frac):
     assert dp.max() == pytest.approx(v, rel=1e-12)
     np.testing.assert_allclose(np.abs(ddp[(tau < frac) | (tau > 1 - frac)]), v / frac, rtol=1e-14)
     assert trapezoid(dp, tau) == pytest.approx(1.0, abs=1e-9)  # area = total displacement
-    assert profile("trapezoid", frac, frac)[0] == pytest.approx(0.5 * v * frac, rel=1e-14)
+    assert profile("trapezoid", frac, accel_fraction=frac)[0] == pytest.approx(
+        0.5 * v * frac, rel=1e-14
+    )
 
 
 def test_profile_rejects_bad_input():
     with pytest.raises(backhoe.BackhoeError, match="profile"):
         profile("linear", 0.5)
     with pytest.raises(backhoe.BackhoeError, match="accel_fraction"):
-        profile("trapezoid", 0.5, 0.6)
+        profile("trapezoid", 0.5, accel_fraction=0.6)
 
 
 # --- trapezoid timing ------------------------------------------------------------------------
@@ -107,7 +109,7 @@ def test_profile_rejects_bad_input():
 def _peaks(distance, T, frac):
     """Sampled max |rate| and |acceleration| of a trapezoid over `distance` in time T."""
     tau = np.linspace(0.0, 1.0, 20001)
-    _, dp, ddp = profile("trapezoid", tau, frac)
+    _, dp, ddp = profile("trapezoid", tau, accel_fraction=frac)
     return np.abs(distance * dp / T).max(), np.abs(distance * ddp / T**2).max()
 
 
@@ -331,7 +333,7 @@ def test_cartesian_arc_keeps_tip_on_circle(mini):
     tr = backhoe.sample_cycle(mini, _cycle([seg]), dt=0.01)
     P = _plane_tip(mini, tr.q)
     assert np.abs(np.linalg.norm(P - c, axis=1) - r).max() < 1e-9
-    u = profile("trapezoid", tr.t / 2.5, 0.3)[0]
+    u = profile("trapezoid", tr.t / 2.5, accel_fraction=0.3)[0]
     ang = np.arctan2(P[:, 1] - c[1], P[:, 0] - c[0])
     np.testing.assert_allclose(_wrap(ang - u * a1), 0.0, atol=1e-9)  # a0 = 0: p0 is at +x of c
     phi1 = phi0 + _wrap(math.radians(-100.0) - phi0)

@@ -133,7 +133,7 @@ def test_soil_needs_terrain_and_bucket(mini):
 
 def test_cli_soil_contract(capsys):
     code = main(
-        [
+        argv=[
             "soil",
             "--model",
             "mckyes",
@@ -161,12 +161,12 @@ def test_cli_soil_contract(capsys):
 
 
 def test_cli_cycle_with_soil(capsys):
-    code = main(["cycle", "--machine", "mini-backhoe", "--cycle", "work-cycle", "--soil", "loam",
-                 "--terrain", "flat:-0.6", "--dt", "0.05", "--json"])  # fmt: skip
+    code = main(argv=["cycle", "--machine", "mini-backhoe", "--cycle", "work-cycle", "--soil",
+                 "loam", "--terrain", "flat:-0.6", "--dt", "0.05", "--json"])  # fmt: skip
     d = json.loads(capsys.readouterr().out)
     assert code == 0 and max(d["soil"]["payload_mass"]) > 60 and len(d["payload"]) == len(d["t"])
     code = main(
-        ["cycle", "--machine", "mini-backhoe", "--cycle", "work-cycle", "--terrain", "flat:0"]
+        argv=["cycle", "--machine", "mini-backhoe", "--cycle", "work-cycle", "--terrain", "flat:0"]
     )
     assert code == 2 and "`--terrain` goes with `--soil`" in capsys.readouterr().err
 

@@ -149,7 +149,7 @@ def run(capsys, argv):
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            code = main(argv)
+            code = main(argv=argv)
         except SystemExit as stop:  # argparse's own errors and --help
             code = stop.code
     out = capsys.readouterr()

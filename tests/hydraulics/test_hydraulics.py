@@ -205,7 +205,7 @@ def _with(edit):
 )
 def test_bad_hydraulics_are_named(edit, match):
     with pytest.raises(backhoe.MachineFileError, match=match) as info:
-        backhoe.machine_from_dict(_with(edit), "test.toml")
+        backhoe.machine_from_dict(_with(edit), source="test.toml")
     assert "\n" not in str(info.value)
 
 

@@ -106,7 +106,7 @@ def _mutated(path, value):
 )
 def test_bad_fields_are_named(path, value, expected):
     with pytest.raises(MachineFileError, match=expected) as info:
-        backhoe.machine_from_dict(_mutated(path, value), "test.toml")
+        backhoe.machine_from_dict(_mutated(path, value), source="test.toml")
     assert "\n" not in str(info.value)
     assert isinstance(info.value, ValueError)
 
@@ -125,13 +125,13 @@ def test_bad_fields_are_named(path, value, expected):
 )
 def test_unphysical_inertia_is_refused(inertia, expected):
     with pytest.raises(MachineFileError, match=rf"links\[0\]\.inertia.*{expected}"):
-        backhoe.machine_from_dict(_mutated(("links", 0, "inertia"), inertia), "test.toml")
+        backhoe.machine_from_dict(_mutated(("links", 0, "inertia"), inertia), source="test.toml")
 
 
 def test_state_of_wrong_length():
     data = _mutated(("states", "paper-breakout", "q_deg"), [1.0, 2.0])
     with pytest.raises(MachineFileError, match=r"states\.paper-breakout\.q_deg: expected 3 values"):
-        backhoe.machine_from_dict(data, "test.toml")
+        backhoe.machine_from_dict(data, source="test.toml")
 
 
 def test_missing_and_malformed_files(tmp_path):
@@ -183,20 +183,20 @@ def test_unknown_state(mini):
 )
 def test_strict_and_plausible_fields(path, value, expected):
     with pytest.raises(MachineFileError, match=expected) as info:
-        backhoe.machine_from_dict(_mutated(path, value), "test.toml")
+        backhoe.machine_from_dict(_mutated(path, value), source="test.toml")
     msg = str(info.value)
     assert "\n" not in msg and len(msg) < 300 and msg.startswith("test.toml: ")
 
 
 def test_integers_are_numbers():
-    m = backhoe.machine_from_dict(_mutated(("links", 0, "mass"), 52), "test.toml")
+    m = backhoe.machine_from_dict(_mutated(("links", 0, "mass"), 52), source="test.toml")
     assert m.mass[0] == 52.0
 
 
 def test_states_within_limits_up_to_whole_turns():
     # -65 deg is the arm's 295 deg a turn earlier (limits [180, 315] deg): the same pose
     m = backhoe.machine_from_dict(
-        _mutated(("states", "paper-breakout", "q_deg"), [15.0, -65.0, 360.0]), "test.toml"
+        _mutated(("states", "paper-breakout", "q_deg"), [15.0, -65.0, 360.0]), source="test.toml"
     )
     assert m.state("paper-breakout").q[1] == pytest.approx(np.radians(-65.0))
 
@@ -204,7 +204,9 @@ def test_states_within_limits_up_to_whole_turns():
 def test_cross_field_errors_do_not_echo_the_file():
     # a model-level check (states vs links) used to print the whole file as the "value"
     with pytest.raises(MachineFileError) as info:
-        backhoe.machine_from_dict(_mutated(("states", "paper-breakout", "q_deg"), []), "t.toml")
+        backhoe.machine_from_dict(
+            _mutated(("states", "paper-breakout", "q_deg"), []), source="t.toml"
+        )
     assert str(info.value) == (
         "t.toml: states.paper-breakout.q_deg: expected 3 values (one per joint); got 0"
     )
@@ -212,7 +214,7 @@ def test_cross_field_errors_do_not_echo_the_file():
 
 def test_long_values_are_shortened():
     with pytest.raises(MachineFileError) as info:
-        backhoe.machine_from_dict(_mutated(("links", 0, "mass"), "x\n" * 10_000), "t.toml")
+        backhoe.machine_from_dict(_mutated(("links", 0, "mass"), "x\n" * 10_000), source="t.toml")
     msg = str(info.value)
     assert "\n" not in msg and len(msg) < 200 and "..." in msg
 

@@ -359,7 +359,7 @@ def good_dict():
 def test_bad_soil_file_one_line_error(change, fragment):
     data = {**good_dict(), **change}
     with pytest.raises(InputError) as e:
-        soil_from_dict(data, "my.toml")
+        soil_from_dict(data, source="my.toml")
     msg = str(e.value)
     assert fragment in msg and msg.startswith("my.toml: ") and "\n" not in msg
 
@@ -603,7 +603,7 @@ def test_batched_model_checks_name_the_bad_soil():
 )
 def test_soil_file_is_strict_and_plausible(change, fragment):
     with pytest.raises(InputError) as e:
-        soil_from_dict({**good_dict(), **change}, "my.toml")
+        soil_from_dict({**good_dict(), **change}, source="my.toml")
     assert fragment in str(e.value) and "\n" not in str(e.value)
 
 

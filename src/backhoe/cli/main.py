@@ -30,12 +30,23 @@ def build_parser() -> argparse.ArgumentParser:
 _EXIT_BROKEN_PIPE = 128 + 13
 
 
-def main(argv=None) -> int:
+def main(*, argv=None) -> int:
     """Run one command; bad input is one line on stderr and status 2.
 
     Floating-point warnings are silenced: every value a command prints is checked to be finite
     (``cli.common.dumps``, ``soil_force``) and a non-finite one is a one-line error instead.
     When the reader of stdout goes away (``backhoe ... | head``), it exits quietly.
+
+    Parameters
+    ----------
+    argv : list of str or None
+        The arguments after the program name; None reads ``sys.argv[1:]``. Keyword-only like
+        every defaulted parameter of the API: ``main(argv=["dynamics", ...])``.
+
+    Returns
+    -------
+    int
+        Exit status: 0, 2 for bad input, 141 when stdout was closed.
     """
     try:
         with np.errstate(all="ignore"):

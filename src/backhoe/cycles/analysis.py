@@ -155,6 +155,8 @@ def relief_exceedance(machine, t, cylinders) -> list[ReliefExceedance]:
 
     Parameters
     ----------
+    machine : Machine
+        A machine with hydraulics (its cylinders' relief pressures).
     t : ndarray, shape (N,)
         Sample times [s].
     cylinders : CylinderState
@@ -235,12 +237,13 @@ def _payload_torque(machine, traj, mass, conventions):
 def analyze_cycle(
     machine,
     cycle,
-    dt: float = 0.01,
-    method: str = "newton-euler",
-    conventions: str = "physical",
+    *,
     soil=None,
     soil_model: str = "mckyes",
     terrain=None,
+    dt: float = 0.01,
+    method: str = "newton-euler",
+    conventions: str = "physical",
 ) -> CycleResult:
     """Analyse a work cycle (a name, file, Cycle or an already sampled Trajectory).
 
@@ -254,6 +257,33 @@ def analyze_cycle(
     Cylinder forces and pressures are physical quantities: on a machine with hydraulics only
     ``conventions="physical"`` is accepted (the paper's set flips gravity's sign and maps the
     load by its eq. (14), so its torques are not what the cylinders carry); an InputError says so.
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine the cycle is for.
+    cycle : str, path, Cycle or Trajectory
+        A built-in cycle name, a cycle file, a :class:`Cycle` (sampled at `dt`) or a sampled
+        :class:`Trajectory` (used as it is; `dt` is then not used).
+    soil : Soil, str or None
+        A soil or a soil preset name or file; None uses each segment's constant load.
+    soil_model : {"mckyes", "balovnev", "zelenin", "constant"}
+        The soil-force model (:data:`backhoe.soil.MODELS`), used only with `soil`.
+    terrain : Terrain, str or None
+        The ground surface, a Terrain or ``'flat:H'`` / ``'profile:x1,y1,x2,y2,...'`` in the
+        digging plane [m]; required with `soil`.
+    dt : float
+        Sampling step of a cycle that is not yet a Trajectory [s], > 0.
+    method : {"newton-euler", "lagrange-euler", "paper"}
+        Inverse-dynamics formulation (:data:`backhoe.METHODS`, :func:`backhoe.torque_terms`).
+    conventions : str or Conventions
+        Sign-convention set (:data:`backhoe.dynamics.CONVENTIONS`); a machine with hydraulics
+        takes only ``"physical"``.
+
+    Returns
+    -------
+    CycleResult
+        Every quantity along the cycle, time-major, with its peaks and relief exceedance.
     """
     _check_conventions(machine, conventions)
     traj = cycle if isinstance(cycle, Trajectory) else sample_cycle(machine, cycle, dt=dt)

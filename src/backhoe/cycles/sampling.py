@@ -39,11 +39,23 @@ from backhoe.model.loads import ResistiveForce
 __all__ = ["profile", "trapezoid_timing", "Trajectory", "sample_cycle"]
 
 
-def profile(kind: str, tau, accel_fraction: float = 0.25):
+def profile(kind: str, tau, *, accel_fraction: float = 0.25):
     """Normalized rest-to-rest profile: (p, dp/dtau, d2p/dtau2) at tau in [0, 1], arrays like tau.
 
-    ``accel_fraction`` (trapezoid only) is the share of the duration spent accelerating (and
-    again decelerating), in (0, 0.5].
+    Parameters
+    ----------
+    kind : {"cubic", "quintic", "trapezoid"}
+        The profile (see the module docstring).
+    tau : float or array_like, shape (...)
+        Normalized time t / T [-]; values outside [0, 1] are evaluated at the nearer end.
+    accel_fraction : float
+        Trapezoid only: share of the duration spent accelerating, and again decelerating [-],
+        in (0, 0.5].
+
+    Returns
+    -------
+    p, dp, ddp : ndarray, shape of tau
+        Position [-] and its first and second derivatives with respect to tau [-].
     """
     tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
     if kind == "cubic":
@@ -74,7 +86,24 @@ def profile(kind: str, tau, accel_fraction: float = 0.25):
 def trapezoid_timing(distance: float, rate_limit: float, accel_limit: float) -> tuple[float, float]:
     """(duration [s], accel_fraction) of the fastest trapezoid over |distance| within the limits.
 
-    Falls back to a triangle (accel_fraction 0.5) when the rate limit is never reached.
+    Falls back to a triangle (accel_fraction 0.5) when the rate limit is never reached. The three
+    arguments share one unit of distance u (radians for joints, metres for cylinders).
+
+    Parameters
+    ----------
+    distance : float
+        Distance to travel [u]; its sign is ignored.
+    rate_limit : float
+        Largest rate [u/s], > 0.
+    accel_limit : float
+        Largest acceleration and deceleration [u/s^2], > 0.
+
+    Returns
+    -------
+    duration : float
+        [s]; 0 for a zero distance.
+    accel_fraction : float
+        Share of the duration spent accelerating [-], in (0, 0.5].
     """
     d = abs(distance)
     if rate_limit <= 0 or accel_limit <= 0:
@@ -153,7 +182,7 @@ def _joint_segment(machine, seg: Segment, q0: np.ndarray, dt: float):
     qd = np.empty_like(q)
     qdd = np.empty_like(q)
     for j in range(n):
-        p, dp, ddp = profile(seg.profile, t / Tj[j], fr[j])
+        p, dp, ddp = profile(seg.profile, t / Tj[j], accel_fraction=fr[j])
         moving = t <= Tj[j]
         q[:, j] = q0[j] + dq[j] * p
         qd[:, j] = np.where(moving, dq[j] * dp / Tj[j], 0.0)
@@ -187,7 +216,7 @@ def _cylinder_segment(machine, seg: Segment, q0: np.ndarray, dt: float):
     sd = np.empty_like(s)
     sdd = np.empty_like(s)
     for c in range(3):
-        p, dp, ddp = profile(seg.profile, t / Tc[c], fr[c])
+        p, dp, ddp = profile(seg.profile, t / Tc[c], accel_fraction=fr[c])
         moving = t <= Tc[c]
         s[:, c] = s0[c] + ds[c] * p
         sd[:, c] = np.where(moving, ds[c] * dp / Tc[c], 0.0)
@@ -234,7 +263,7 @@ def _cartesian_segment(machine, seg: Segment, q0: np.ndarray, dt: float):
     phi1 = phi0 + _wrap_pi(math.radians(seg.bucket_angle_deg) - phi0)
     T = float(np.max(seg.duration))
     t = _times(T, dt)
-    u, du, ddu = profile(seg.profile, t / T, seg.accel_fraction)
+    u, du, ddu = profile(seg.profile, t / T, accel_fraction=seg.accel_fraction)
     du, ddu = du / T, ddu / T**2
     if seg.path == "line":
         d = p1 - p0
@@ -330,9 +359,24 @@ def _check_limits(machine, seg_name, t, q, t0):
         )
 
 
-def sample_cycle(machine, cycle, dt: float = 0.01) -> Trajectory:
+def sample_cycle(machine, cycle, *, dt: float = 0.01) -> Trajectory:
     """Sample a cycle (name, file or :class:`Cycle`) at step `dt` [s], checking every sample
-    against the joint limits and cylinder strokes (:func:`backhoe.joint_limits`)."""
+    against the joint limits and cylinder strokes (:func:`backhoe.joint_limits`).
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine the cycle is for (its joint count must match the cycle's start pose).
+    cycle : str, path or Cycle
+        A built-in cycle name, a cycle file or a :class:`Cycle` (:func:`load_cycle`).
+    dt : float
+        Largest sampling step [s], > 0; each segment is split into equal steps no longer.
+
+    Returns
+    -------
+    Trajectory
+        t (N,) [s] and q, qd, qdd (N, n) [rad, rad/s, rad/s^2], segment by segment.
+    """
     cyc = load_cycle(cycle)
     if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
         raise InputError(f"`dt` must be a positive number of seconds; got {dt!r}")

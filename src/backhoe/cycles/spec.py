@@ -116,8 +116,21 @@ class Cycle:
     extra: dict = field(default_factory=dict)
 
 
-def cycle_from_dict(data: dict, source: str = "<dict>") -> Cycle:
-    """Validate a parsed cycle file into a :class:`Cycle`."""
+def cycle_from_dict(data: dict, *, source: str = "<dict>") -> Cycle:
+    """Validate a parsed cycle file into a :class:`Cycle`.
+
+    Parameters
+    ----------
+    data : dict
+        The cycle's fields as read from TOML (angles in degrees, lengths in metres).
+    source : str
+        Where the data came from, named in error messages.
+
+    Returns
+    -------
+    Cycle
+        Start pose in radians and the validated segments.
+    """
     try:
         spec = CycleSpec.model_validate(data)
     except ValidationError as err:
@@ -138,7 +151,17 @@ def cycle_names() -> list[str]:
 
 
 def load_cycle(name_or_path) -> Cycle:
-    """A built-in cycle by name (e.g. ``"paper-dig"``), a cycle file by path, or a Cycle."""
+    """A built-in cycle by name (e.g. ``"paper-dig"``), a cycle file by path, or a Cycle.
+
+    Parameters
+    ----------
+    name_or_path : str, path or Cycle
+        A name in :func:`cycle_names`, a TOML cycle file, or a Cycle (returned as it is).
+
+    Returns
+    -------
+    Cycle
+    """
     if isinstance(name_or_path, Cycle):
         return name_or_path
     if isinstance(name_or_path, str) and name_or_path in cycle_names():
@@ -151,7 +174,7 @@ def _read_cycle(name_or_path) -> Cycle:
         name_or_path, preset_folder("cycles"), kind="cycle", builtin="built-in cycle",
         label="cycle", error=InputError,
     )  # fmt: skip
-    return cycle_from_dict(data, source)
+    return cycle_from_dict(data, source=source)
 
 
 @functools.lru_cache(maxsize=32)

@@ -180,11 +180,13 @@ def _check_reachable(machine, q) -> None:
             )
 
 
-def digging_force(machine, q, kind: str = "bucket", standard: str = "ISO 6015") -> DiggingForce:
+def digging_force(machine, q, *, kind: str = "bucket", standard: str = "ISO 6015") -> DiggingForce:
     """The tool-force rating at one pose.
 
     Parameters
     ----------
+    machine : Machine
+        A machine with hydraulics (boom, arm and bucket cylinders and relief pressures).
     q : array_like, shape (n,)
         Joint angles [rad].
     kind : {"bucket", "arm"}
@@ -192,6 +194,11 @@ def digging_force(machine, q, kind: str = "bucket", standard: str = "ISO 6015") 
         (about the arm pivot).
     standard : {"ISO 6015", "SAE J1179"}
         ISO 6015 rates at the bucket lip (tooth_length inside the tip), SAE J1179 at the tips.
+
+    Returns
+    -------
+    DiggingForce
+        The rating, its limiting cylinder and the cylinder forces at `q`.
 
     A pose outside the joint ranges the strokes allow (:func:`joint_limits`) is an InputError.
     """
@@ -217,17 +224,28 @@ def digging_force(machine, q, kind: str = "bucket", standard: str = "ISO 6015") 
 
 
 def max_digging_force(
-    machine, kind: str = "bucket", standard: str = "ISO 6015", q=None, samples: int = 41
+    machine, *, kind: str = "bucket", standard: str = "ISO 6015", q=None, samples: int = 41
 ) -> DiggingForce:
     """The largest tool-force rating over the machine's joint ranges (:func:`joint_limits`).
 
     Parameters
     ----------
+    machine : Machine
+        A machine with hydraulics (boom, arm and bucket cylinders and relief pressures).
+    kind : {"bucket", "arm"}
+        Bucket-cylinder digging force or arm-cylinder crowd force (see :func:`digging_force`).
+    standard : {"ISO 6015", "SAE J1179"}
+        Tool point: the bucket lip (ISO 6015) or the tooth tips (SAE J1179).
     q : array_like, shape (n,), or None
-        If given, only the working joint varies (bucket joint for "bucket", arm joint for
+        Joint angles [rad]. If given, only the working joint varies (bucket joint for "bucket", arm joint for
         "arm"); the other joints stay at q. Otherwise boom, arm and bucket all vary.
     samples : int
         Grid points per varying joint before a local refinement (golden-section on each).
+
+    Returns
+    -------
+    DiggingForce
+        The rating at the best pose found.
     """
     _check(kind, standard)
     hyd = machine.require_hydraulics()
@@ -288,11 +306,28 @@ def _max_moment_angle(machine, c, q):
 
 
 def positioned_digging_force(
-    machine, kind: str = "bucket", standard: str = "ISO 6015", swing: float = 0.0
+    machine, *, kind: str = "bucket", standard: str = "ISO 6015", swing: float = 0.0
 ) -> DiggingForce:
     """The tool force with the bucket (and, for ``kind="arm"``, the arm) at the angle of its
     cylinder's largest output moment, as SAE J1179 secs. 3.3.1-3.3.2 position them; the boom
-    (and for ``kind="bucket"`` the arm) take the angle where the rating is largest."""
+    (and for ``kind="bucket"`` the arm) take the angle where the rating is largest.
+
+    Parameters
+    ----------
+    machine : Machine
+        A machine with hydraulics (boom, arm and bucket cylinders and relief pressures).
+    kind : {"bucket", "arm"}
+        Bucket-cylinder digging force or arm-cylinder crowd force (see :func:`digging_force`).
+    standard : {"ISO 6015", "SAE J1179"}
+        Tool point: the bucket lip (ISO 6015) or the tooth tips (SAE J1179).
+    swing : float
+        Swing angle of a 4-joint machine [rad]; ignored by a 3-joint machine.
+
+    Returns
+    -------
+    DiggingForce
+        The rating at the positioned pose.
+    """
     _check(kind, standard)
     hyd = machine.require_hydraulics()
     k = machine.n - 3

@@ -653,14 +653,14 @@ def soil_force(
     soil : Soil, or ConstantResistance / backhoe.ResistiveForce for "constant"
         May be a batch (:func:`stack_soils`, or array fields): its parameter arrays broadcast
         with `depth`, `rake_angle` and `surcharge`, e.g. all of shape (B,) for B rollouts.
-    depth : float or array_like
+    depth : float or array_like, shape (...)
         Cutting depth d of the tip below the flat surface [m]; <= 0 gives zero force.
     width : float
         Width of the cut w [m], > 0.
-    rake_angle : float or array_like
+    rake_angle : float or array_like, shape (...)
         alpha [rad] in (0, pi/2]: angle of the blade to the horizontal soil surface.
         Broadcasts with `depth`.
-    surcharge : float or array_like
+    surcharge : float or array_like, shape (...)
         Surcharge pressure q on the surface ahead of the blade [Pa], >= 0 (McKyes, Balovnev);
         broadcasts with `depth`.
     speed : None

@@ -57,8 +57,22 @@ class SoilSpec(StrictModel):
     sources: dict[str, str] = {}
 
 
-def soil_from_dict(data: dict, source: str = "<dict>") -> Soil:
-    """Validate a parsed soil file (a dict as read from TOML) into a :class:`Soil`."""
+def soil_from_dict(data: dict, *, source: str = "<dict>") -> Soil:
+    """Validate a parsed soil file (a dict as read from TOML) into a :class:`Soil`.
+
+    Parameters
+    ----------
+    data : dict
+        The soil's fields as read from TOML (:class:`SoilSpec`: units in the names, angles in
+        degrees).
+    source : str
+        Where the data came from, named in error messages.
+
+    Returns
+    -------
+    Soil
+        In SI units, angles in radians.
+    """
     try:
         spec = SoilSpec.model_validate(data)
     except ValidationError as err:
@@ -90,6 +104,17 @@ def soil_names() -> list[str]:
 def load_soil(name_or_path: str | Path) -> Soil:
     """Load a built-in soil by name (e.g. ``"loam"``) or a soil file by path.
 
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A name in :func:`soil_names` or a TOML soil file.
+
+    Returns
+    -------
+    Soil
+
+    Examples
+    --------
     >>> s = load_soil("loam")
     >>> s.gamma, s.c, round(float(s.phi), 4)
     (15000.0, 20000.0, 0.3491)
@@ -98,4 +123,4 @@ def load_soil(name_or_path: str | Path) -> Soil:
         name_or_path, _folder(), kind="soil", builtin="built-in preset", label="soil preset",
         error=InputError,
     )  # fmt: skip
-    return soil_from_dict(data, source)
+    return soil_from_dict(data, source=source)
