@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 from backhoe import dynamics
-from backhoe.cli.common import out_dir, progress
+from backhoe.cli.common import dumps, out_dir, progress
 from backhoe.cycles import analysis as cycle_mod
 from backhoe.errors import InputError
 from backhoe.machines import load_machine
@@ -34,7 +33,7 @@ def cmd_cycle(args) -> int:
         terrain=args.terrain,
     )
     if args.json:
-        print(json.dumps(report.result_json(result, machine)))
+        print(dumps(report.result_json(result, machine)))
         return 0
     print(report.summary_table(result, machine))
     if args.out:

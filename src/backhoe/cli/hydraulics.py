@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 
 from backhoe import dynamics
-from backhoe.cli.common import floats, pose, table
+from backhoe.cli.common import dumps, floats, pose, table
 from backhoe.hydraulics import api as hyd_api
 from backhoe.hydraulics import ratings
 from backhoe.machines import load_machine
@@ -66,7 +64,7 @@ def cmd_cylinders(args) -> int:
         cyl.update(
             machine=machine.name, state=label, tau=[float(x) for x in tau], tau_source=source
         )
-        print(json.dumps(cyl, indent=2))
+        print(dumps(cyl))
         return 0
     print(f"Cylinders of '{machine.name}' at {label}; joint torques from {source}")
     print(cylinder_table(cyl))
@@ -125,7 +123,7 @@ def cmd_breakout(args) -> int:
             out[key] = {**r.as_dict(), "pose_rule": _POSE_RULES["given"]}
     out["at"] = "maximum over the joint ranges" if q is None else "the given pose"
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(dumps(out))
         return 0
     what = "data-sheet figures first, then the envelope" if q is None else "at the given pose"
     print(f"{standard} tool forces of '{machine.name}' ({what}; relief pressure, no gravity):")
