@@ -108,7 +108,8 @@ def test_pressures_flows_and_areas(hm):
     st = backhoe.cylinder_state(hm, q, qd, np.zeros_like(qd), tau)
     np.testing.assert_allclose(st.force, f, rtol=1e-12)
     for c, cy in enumerate(cyl):
-        A_cap = np.pi * cy.bore**2 / 4 * cy.count  # F = p_A A_A - p_B A_B, DOMAIN.md sec. 3
+        # piston force balance F = p_A A_A - p_B A_B (Merritt 1967, "Hydraulic Control Systems")
+        A_cap = np.pi * cy.bore**2 / 4 * cy.count
         A_rod = np.pi * (cy.bore**2 - cy.rod_diameter**2) / 4 * cy.count
         for r in range(2):
             if f[r, c] > 0:

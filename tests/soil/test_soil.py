@@ -259,7 +259,8 @@ def test_zelenin_hand_computation():
 
 
 def test_constant_is_the_seed_papers_split():
-    # seed paper: F_r = 7626 N, eta = 0.1 rad (DOMAIN.md section 1)
+    # seed paper ("Dynamics of Mini Hydraulic Backhoe Excavator: A Lagrange-Euler (L-E)
+    # Approach"), Table I: F_r = 7626 N, eta = 0.1 rad
     r = soil_force("constant", ConstantResistance(7626.0, 0.1), [0.0, 0.1, 0.4], 0.6, RAD(45))
     np.testing.assert_allclose(r.force, [0.0, 7626.0, 7626.0])
     np.testing.assert_allclose(r.horizontal[1:], 7626.0 * math.cos(0.1))
@@ -313,7 +314,7 @@ def test_batched_equals_looped(model, rng):
 
 
 def test_presets_are_domain_values():
-    # DOMAIN.md section 2 / "Typical Soil Properties" default values
+    # the "typical default values" of the "Typical Soil Properties" sheet
     # (https://www.scribd.com/document/373830430/Unit-Weight-of-Soil-pdf)
     expect = {
         "sandy-loam": (15e3, 10e3, 35, 22, 0),
