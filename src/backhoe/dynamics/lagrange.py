@@ -10,19 +10,29 @@ revolute joint), and with J_p the 4x4 pseudo-inertia of link p about the origin 
 Eq. (13) is printed without the minus sign that follows from eq. (8) (see docs/paper.md).
 The derivation is symbolic in the link parameters (mass, centre of mass, inertia, a, d) with
 the twists alpha exact; parameters that are zero in the machine are set to zero before the
-derivation so the expressions simplify. It is cached per structure, and the numeric functions
-are generated once per machine with common-subexpression elimination.
+derivation so the expressions simplify. It is cached per structure, in memory and on disk
+(:mod:`backhoe.dynamics.cache`, pickled, keyed by the structure, this file and the SymPy
+version), and the numeric functions are generated once per machine with common-subexpression
+elimination.
 """
 
 from __future__ import annotations
 
 import functools
+import json
+import pickle
 from dataclasses import dataclass
 
 import numpy as np
 import sympy as sp
+from sympy.printing.pycode import PythonCodePrinter
 
-__all__ = ["symbolic_model", "compiled_model", "latex_terms", "SymbolicModel"]
+from backhoe.dynamics import cache
+
+__all__ = [
+    "symbolic_model", "compiled_model", "latex_terms", "SymbolicModel", "function_source",
+    "parameter_values",
+]  # fmt: skip
 
 _Q = sp.Matrix([[0, -1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 0], [0, 0, 0, 0]])
 
@@ -179,8 +189,36 @@ class _Trig:
         return e.xreplace(sub)
 
 
+# what a cached derivation depends on besides the structure
+_DEPENDS = (cache.file_hash(__file__), cache.versions("backhoe", "sympy"))
+
+
+def _entry(what: str, *parts) -> str:
+    """The cache entry's name (without extension) for `what` made from `parts`."""
+    return f"{what}_{cache.key(what, *parts, *_DEPENDS)}"
+
+
 @functools.lru_cache(maxsize=16)
 def _derive(structure: tuple) -> SymbolicModel:
+    """The derivation, from the disk cache when there (a corrupt entry is derived again and
+    rewritten)."""
+    name = _entry("derivation", structure) + ".pickle"
+    blob = cache.read("lagrange", name)
+    if blob is not None:
+        try:
+            sm = pickle.loads(blob)
+        except Exception:  # noqa: BLE001 - any unreadable entry is a miss
+            sm = None
+        if isinstance(sm, SymbolicModel):
+            return sm
+    cache.notice(f"deriving the Lagrange-Euler model of this {structure[0]}-DOF structure "
+                 "(first run; cached afterwards)")  # fmt: skip
+    sm = _derive_now(structure)
+    cache.write("lagrange", name, pickle.dumps(sm, protocol=pickle.HIGHEST_PROTOCOL))
+    return sm
+
+
+def _derive_now(structure: tuple) -> SymbolicModel:
     n, alphas, zeros = structure
     first = 5 - n  # the paper's joint numbers
     theta = sp.symbols(f"theta_{first}:5", real=True)
@@ -251,6 +289,20 @@ def latex_terms(machine) -> dict[str, str]:
 
 @functools.lru_cache(maxsize=8)
 def _latex(structure: tuple) -> tuple:
+    """(name, LaTeX) of M, H, G; trigsimp is slow, so the strings are cached on disk too."""
+    name = _entry("latex", structure) + ".json"
+    blob = cache.read("lagrange", name)
+    if blob is not None:
+        try:
+            return tuple(tuple(x) for x in json.loads(blob))
+        except ValueError:  # corrupt: made again and rewritten
+            pass
+    out = _latex_now(structure)
+    cache.write("lagrange", name, json.dumps(out).encode())
+    return out
+
+
+def _latex_now(structure: tuple) -> tuple:
     sm = _derive(structure)
 
     def tex(mat):
@@ -273,38 +325,68 @@ class CompiledModel:
     tau: object
 
 
-def _lambdify(args, exprs, shape):
-    """A numpy function of (N,) column arrays returning an array of `shape` + (N,)."""
-    flat = list(exprs)
-    f = sp.lambdify(args, flat, modules="numpy", cse=True)
+_PRINTER = PythonCodePrinter({"fully_qualified_modules": False})
+
+
+def function_source(signature: str, exprs, head=()) -> str:
+    """Python source of the function `signature` (a ``def`` line) returning the tuple of
+    `exprs`, common subexpressions eliminated; `head` lines (no indent) run first. Math
+    functions print bare (``cos``), for a module that imports them from math or numpy."""
+    reps, reduced = sp.cse(list(exprs))
+    body = [f"{a} = {_PRINTER.doprint(b)}" for a, b in reps]
+    ret = "return (" + ", ".join(_PRINTER.doprint(e) for e in reduced) + ",)"
+    return "\n".join([signature, *(f"    {line}" for line in (*head, *body, ret))])
+
+
+def _vectorized(f, size, shape):
+    """f of (N,) column arrays returning `size` values as an array of `shape` + (N,)."""
 
     def call(*cols):
         N = cols[0].shape[0] if cols and hasattr(cols[0], "shape") else 1
-        vals = f(*cols)
-        out = np.empty((len(flat), N))
-        for k, v in enumerate(vals):
+        out = np.empty((size, N))
+        for k, v in enumerate(f(*cols)):
             out[k] = v
         return out.reshape(shape + (N,))
 
     return call
 
 
-@functools.lru_cache(maxsize=32)
-def _compile(structure: tuple, values: tuple) -> CompiledModel:
+def _numeric_source(structure: tuple, values: tuple, _on_disk: bool) -> str:
+    """A module of mass, coriolis, gravity, tau on the columns c_i, s_i (cos, sin of theta),
+    qd_i, qdd_i, g_x.. for the machine's numbers (the parameters substituted)."""
     sm = _derive(structure)
     n = structure[0]
     subs = {sym: sp.Float(v, 17) for (_, _, sym), v in zip(sm.params, values, strict=True)}
-    M = sm.M.xreplace(subs)
-    C = sm.C.xreplace(subs)
-    G = sm.G.xreplace(subs)
-    th = list(sm.trig.c) + list(sm.trig.s)
-    thd, g = list(sm.thetad), list(sm.gravity)
-    thdd = sp.symbols(f"thdd_1:{n + 1}", real=True)
-    tau = M * sp.Matrix(thdd) + C * sp.Matrix(thd) + G
-    mass_f = _lambdify(th, M, (n, n))
-    cor_f = _lambdify(th + thd, C, (n, n))
-    grav_f = _lambdify(th + g, G, (n,))
-    tau_f = _lambdify(th + thd + list(thdd) + g, tau, (n,))
+    qd = sp.symbols(f"qd_0:{n}", real=True)
+    qdd = sp.symbols(f"qdd_0:{n}", real=True)
+    subs.update(zip(sm.thetad, qd, strict=True))
+    M, C, G = (x.xreplace(subs) for x in (sm.M, sm.C, sm.G))
+    tau = M * sp.Matrix(qdd) + C * sp.Matrix(qd) + G
+    th = [*sm.trig.c, *sm.trig.s]
+
+    def sig(name, *groups):
+        return f"def {name}({', '.join(str(x) for g in groups for x in g)}):"
+
+    return "\n\n\n".join([
+        '"""Generated by backhoe.dynamics.lagrange for one machine; do not edit."""',
+        function_source(sig("mass", th), M),
+        function_source(sig("coriolis", th, qd), C),
+        function_source(sig("gravity", th, sm.gravity), G),
+        function_source(sig("tau", th, qd, qdd, sm.gravity), tau),
+    ]) + "\n"  # fmt: skip
+
+
+@functools.lru_cache(maxsize=32)
+def _compile(structure: tuple, values: tuple) -> CompiledModel:
+    n = structure[0]
+    mod, _ = cache.load_module(
+        "lagrange", _entry("numeric", structure, values), functools.partial(_numeric_source, structure, values),
+        ("mass", "coriolis", "gravity", "tau"),
+    )  # fmt: skip
+    mass_f = _vectorized(mod.mass, n * n, (n, n))
+    cor_f = _vectorized(mod.coriolis, n * n, (n, n))
+    grav_f = _vectorized(mod.gravity, n, (n,))
+    tau_f = _vectorized(mod.tau, n, (n,))
 
     def cols(a):
         return [a[:, k] for k in range(a.shape[1])]
@@ -330,6 +412,16 @@ def _compile(structure: tuple, values: tuple) -> CompiledModel:
 def compiled_model(machine) -> CompiledModel:
     """Numeric M, C, G, tau of this machine (generated once per machine's numbers)."""
     structure = _structure(machine)
-    sm = _derive(structure)
-    values = tuple(float(link_values(machine, i)[key]) for i, key, _ in sm.params)
-    return _compile(structure, values)
+    return _compile(structure, parameter_values(machine))
+
+
+def parameter_values(machine) -> tuple:
+    """The machine's nonzero link parameters in the order of SymbolicModel.params (without
+    deriving it: the same links, keys and zeros as _derive)."""
+    zeros = _structure(machine)[2]
+    return tuple(
+        float(v)
+        for i in range(machine.n)
+        for key, v in link_values(machine, i).items()
+        if key not in zeros[i]
+    )
