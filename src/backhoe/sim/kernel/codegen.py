@@ -1,33 +1,60 @@
 """A compiled closed-loop kernel for the common case of :func:`backhoe.simulate`: fixed-step RK4
 with the controller held over each step, computed torque or PD with gravity compensation,
-relief-pressure force limits, joint-space end-stops and friction, no soil, no noise.
+relief-pressure force limits, joint-space end-stops and friction, no noise; cycle loads or soil.
 
 Everything in the loop is generated as straight-line code on scalars for the machine at hand
 and compiled with numba: the closed forms (M and C qd + G from the Lagrange-Euler derivation,
-with the numbers substituted and common subexpressions eliminated), the Gaussian elimination
-for qdd, and the RK4 stages, unrolled over the joints. Scalars stay in registers, which is what
-makes a step cost well under a microsecond; the same loop over small arrays ran 2-3 times
-slower. numba is optional: without it simulate() takes its numpy path, which gives the same
-numbers, only slower.
+with the numbers substituted and common subexpressions eliminated, printed by
+:func:`backhoe.dynamics.lagrange.function_source`), the Gaussian elimination for qdd, and the
+RK4 stages, unrolled over the joints. Scalars stay in registers, which is what makes a step cost
+well under a microsecond; the same loop over small arrays ran 2-3 times slower. The moment arms
+(:mod:`.arms`) and the soil (:mod:`.soil`) are numba ``register_jitable`` functions the
+generated module imports. numba is optional: without it simulate() takes its numpy path, which
+gives the same numbers, only slower.
+
+The generated module is written to the disk cache (:mod:`backhoe.dynamics.cache`, folder
+``kernel``) under a hash of everything it depends on (the machines' numbers, this package's
+sources, the backhoe, numba, sympy and numpy versions) and compiled with numba's ``cache=True``,
+so a later process loads the machine code instead of compiling; with an unwritable cache folder
+it is compiled in memory.
 """
 
 from __future__ import annotations
 
 import functools
-import math
+from collections import namedtuple
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import sympy as sp
-from sympy.printing.pycode import pycode
 
-from backhoe.dynamics import lagrange
+from backhoe.dynamics import cache, lagrange
+from backhoe.sim.kernel import arms
+from backhoe.sim.kernel import soil as kernel_soil
 
 try:  # optional speed-up
     import numba
 except ImportError:  # pragma: no cover - exercised only without numba
     numba = None
 
-__all__ = ["available", "run_fast"]
+__all__ = ["available", "run_fast", "build", "Build", "KernelArgs", "KernelOut"]
+
+#: the jitted entry's inputs (one record instead of ~45 positional arguments)
+KernelArgs = namedtuple(
+    "KernelArgs",
+    "same q_0 qd_0 T qref qdref qddref kp kd law off g geo arm_min push pull limits stops lo hi"
+    " sk sc visc coul eps la loads FL P px py capacity density pay_0 DF",
+)
+#: its outputs, filled in place
+KernelOut = namedtuple("KernelOut", "Q QD QDD TAU CMD F FS PV")
+
+_HERE = Path(__file__).parent
+# what the generated module depends on besides the machines' numbers
+_DEPENDS = (
+    cache.file_hash(__file__, _HERE / "soil.py", _HERE / "arms.py", lagrange.__file__),
+    cache.versions("backhoe", "numba", "sympy", "numpy"),
+)
 
 
 def available() -> bool:
@@ -38,19 +65,11 @@ def available() -> bool:
 # the machine's closed forms as scalar functions
 # --------------------------------------------------------------------------------------------
 
-_SOURCES: dict = {}
 
-
-def _dynamics_source(machine) -> str:
-    """Source of ``dynamics(q0.., d0.., gx, gy, gz)`` -> the tuple (M row-major, C qd + G) and
-    ``gravity(q0.., gx, gy, gz)`` -> the tuple G, for this machine's numbers [SI, rad]."""
-    key = machine.parameter_key()
-    if key not in _SOURCES:
-        _SOURCES[key] = _generate(machine)
-    return _SOURCES[key]
-
-
-def _generate(machine) -> str:
+def _closed_forms(machine, dynamics: str, gravity: str | None) -> list[str]:
+    """Sources of ``dynamics(q0.., d0.., gx, gy, gz)`` -> the tuple (M row-major, C qd + G) and,
+    if named, ``gravity(q0.., gx, gy, gz)`` -> the tuple G, for this machine's numbers [SI,
+    rad], each decorated ``@_jit``."""
     sm = lagrange.symbolic_model(machine)
     vals = {sym: float(lagrange.link_values(machine, i)[key]) for i, key, sym in sm.params}
     n = machine.n
@@ -58,87 +77,23 @@ def _generate(machine) -> str:
     head = []
     for i in range(n):
         off = float(machine.theta_offset[i])
-        head.append(f"    c{i} = cos(q{i} + {off!r})")
-        head.append(f"    s{i} = sin(q{i} + {off!r})")
+        head += [f"c{i} = cos(q{i} + {off!r})", f"s{i} = sin(q{i} + {off!r})"]
         sub[sm.trig.c[i]] = sp.Symbol(f"c{i}")
         sub[sm.trig.s[i]] = sp.Symbol(f"s{i}")
         sub[sm.thetad[i]] = sp.Symbol(f"d{i}")
-    for gs, nm in zip(sm.gravity, ("gx", "gy", "gz"), strict=True):
-        sub[gs] = sp.Symbol(nm)
+    sub.update(zip(sm.gravity, sp.symbols("gx gy gz"), strict=True))
     qs = ", ".join(f"q{i}" for i in range(n))
     ds = ", ".join(f"d{i}" for i in range(n))
 
     def function(signature, exprs):
-        reps, reduced = sp.cse([e.xreplace(vals).xreplace(sub) for e in exprs])
-        body = [f"    {a} = {pycode(b)}" for a, b in reps]
-        ret = "    return (" + ", ".join(pycode(e) for e in reduced) + ",)"
-        return "\n".join([signature, *head, *body, ret])
+        exprs = [e.xreplace(vals).xreplace(sub) for e in exprs]
+        return "@_jit\n" + lagrange.function_source(signature, exprs, head)
 
-    M = sm.M
     bias = sm.C * sp.Matrix(sm.thetad) + sm.G
-    src = [
-        function(f"def dynamics({qs}, {ds}, gx, gy, gz):", [*M, *bias]),
-        function(f"def gravity({qs}, gx, gy, gz):", list(sm.G)),
-    ]
-    return "\n\n\n".join(src).replace("math.", "")
-
-
-# --------------------------------------------------------------------------------------------
-# moment arms of the three cylinders (boom and arm direct, bucket through the four-bar)
-# --------------------------------------------------------------------------------------------
-
-
-def _moment_arms(qa, qb, qc, geo):
-    """ds/dtheta [m/rad] of (boom, arm, bucket) at the DH angles (qa, qb, qc) with the offsets
-    already added; geo packs the cylinder and four-bar constants (see _geometry)."""
-    c, s = math.cos(qa), math.sin(qa)
-    px = c * geo[0, 0] - s * geo[0, 1]
-    py = s * geo[0, 0] + c * geo[0, 1]
-    rx, ry = px - geo[0, 2], py - geo[0, 3]
-    da = (rx * (-py) + ry * px) / math.sqrt(rx * rx + ry * ry)
-    c, s = math.cos(qb), math.sin(qb)
-    px = c * geo[1, 0] - s * geo[1, 1]
-    py = s * geo[1, 0] + c * geo[1, 1]
-    rx, ry = px - geo[1, 2], py - geo[1, 3]
-    db = (rx * (-py) + ry * px) / math.sqrt(rx * rx + ry * ry)
-    c, s = math.cos(qc), math.sin(qc)
-    cx = c * geo[2, 0] - s * geo[2, 1]
-    cy = s * geo[2, 0] + c * geo[2, 1]
-    ax, ay, ls, lc = geo[3, 0], geo[3, 1], geo[3, 2], geo[3, 3]
-    sign, dx, dy = geo[2, 2], geo[2, 3], geo[4, 0]
-    ux, uy = cx - ax, cy - ay
-    d = math.sqrt(ux * ux + uy * uy)
-    a = (ls * ls - lc * lc + d * d) / (2 * d)
-    h = math.sqrt(max(ls * ls - a * a, 0.0))
-    ux, uy = ux / d, uy / d
-    kx = ax + a * ux - sign * h * uy
-    ky = ay + a * uy + sign * h * ux
-    r1x, r1y = kx - ax, ky - ay
-    r2x, r2y = kx - cx, ky - cy
-    det = r1x * r2y - r1y * r2x
-    rhs2 = r2x * (-cy) + r2y * cx
-    kdx, kdy = -r1y * rhs2 / det, r1x * rhs2 / det
-    ex, ey = kx - dx, ky - dy
-    dc = (ex * kdx + ey * kdy) / math.sqrt(ex * ex + ey * ey)
-    return da, db, dc
-
-
-def _geometry(machine) -> np.ndarray:
-    hyd = machine.hydraulics
-    k = machine.n - 3
-    geo = np.zeros((5, 4))
-    for j, (parent, child) in enumerate((("base", "boom"), ("boom", "arm"))):
-        cyl = hyd.cylinders[j]
-        ends = {cyl.cap_body: cyl.cap_point, cyl.rod_body: cyl.rod_point}
-        geo[j, :2] = np.asarray(ends[child]) + [machine.a[k + j], 0.0]
-        geo[j, 2:] = ends[parent]
-    fb = hyd.linkage
-    cyl = hyd.cylinders[2]
-    fixed = cyl.cap_point if cyl.cap_body == "arm" else cyl.rod_point
-    geo[2, :2] = np.asarray(fb.bucket_pin) + [machine.a[-1], 0.0]
-    geo[2, 2], geo[2, 3], geo[4, 0] = fb.assembly, fixed[0], fixed[1]
-    geo[3] = [fb.side_pivot[0], fb.side_pivot[1], fb.side_length, fb.connecting_length]
-    return geo
+    out = [function(f"def {dynamics}({qs}, {ds}, gx, gy, gz):", [*sm.M, *bias])]
+    if gravity is not None:
+        out.append(function(f"def {gravity}({qs}, gx, gy, gz):", list(sm.G)))
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -240,12 +195,9 @@ def _kernel_source(n: int, soil: bool) -> str:
             terms = "".join(f" - A{r}{c} * {a.format(j=c)}" for c in range(r + 1, n))
             emit(ind, f"{a.format(j=r)} = (e{r}{terms}) / A{r}{r}")
 
-    emit(
-        0,
-        "def _kernel(same, q_0, qd_0, T, qref, qdref, qddref, kp, kd, law, off, g, geo, arm_min,"
-        " push, pull, limits, stops, lo, hi, sk, sc, visc, coul, eps, la, loads, FL,"
-        " P, px, py, capacity, density, pay_0, DF, Q, QD, QDD, TAU, CMD, F, FS, PV):",
-    )
+    emit(0, "@_jit", "def run(a, out):")
+    emit(1, *(f"{name} = a.{name}" for name in KernelArgs._fields))
+    emit(1, *(f"{name} = out.{name}" for name in KernelOut._fields))
     emit(1, "N = qref.shape[0]", "gx, gy, gz = g[0], g[1], g[2]")
     for name, arr in (("kp", "kp"), ("kd", "kd"), ("off", "off"), ("lo", "lo"), ("hi", "hi"),
                       ("sk", "sk"), ("sc", "sc"), ("visc", "visc"), ("coul", "coul"),
@@ -309,60 +261,81 @@ def _kernel_source(n: int, soil: bool) -> str:
     return "\n".join(L)
 
 
-@functools.lru_cache(maxsize=8)
-def _jitted(n: int, plant_source: str, model_source: str, unit_source: str | None):
-    """The kernel for n joints compiled with the machine's closed forms as globals; with the
-    payload's (`unit_source`, a unit point mass in the bucket) it is the soil kernel."""
-    import inspect
-
-    from backhoe.sim.kernel import soil as _fast_soil
-
-    ns: dict = {}
-    pre = "from math import cos, sin, sqrt, tanh, isfinite\n"
-    exec(pre + plant_source.replace("def dynamics", "def dyn_plant"), ns)
-    exec(pre + model_source.replace("def dynamics", "def dyn_model").replace(
-        "def gravity", "def grav_model"), ns)  # fmt: skip
-    if unit_source is not None:
-        exec(pre + unit_source.replace("def dynamics", "def dyn_unit"), ns)
-    exec("import math\n" + inspect.getsource(_moment_arms).replace("_moment_arms", "arms"), ns)
-    exec("import numpy as np\n" + pre + _kernel_source(n, unit_source is not None), ns)
-    jit = numba.njit(cache=False, error_model="numpy", nogil=True)
-    helpers = ("planar_points", "generalised_force", "tip_force_torques", "terrain_height_and_slope", "fee_objective",
-               "parabola_vertex", "fee_beta", "balovnev_coefficient", "cutting_force",
-               "soil_on_tip")  # fmt: skip
-    for name in helpers:  # compiled here so that they resolve each other as compiled functions
-        exec(inspect.getsource(getattr(_fast_soil, name)), ns)
-    # the helpers' module constants (model codes, parameter indices, grid), frozen at compile time
-    consts = vars(_fast_soil).items()
-    ns.update({k: v for k, v in consts if isinstance(v, int | float) and not isinstance(v, bool)})
-    names = ["dyn_plant", "dyn_model", "grav_model", "arms", *helpers, "_kernel"]
-    if unit_source is not None:
-        names.insert(0, "dyn_unit")
-    for name in names:
-        if name == "dyn_model" and model_source == plant_source:
-            ns[name] = ns["dyn_plant"]  # compiled once
-        else:
-            ns[name] = jit(ns[name])
-    return ns["_kernel"]
+def _module_source(plant, model, unit, on_disk: bool) -> str:
+    """The generated module: closed forms of the plant (dyn_plant), of the controller's model
+    (dyn_model, grav_model; the plant's when `model` is None) and, with soil, of the unit
+    payload (dyn_unit), and the loop ``run(a: KernelArgs, out: KernelOut) -> steps run``."""
+    parts = [
+        '"""Generated by backhoe.sim.kernel.codegen for one machine; do not edit."""',
+        "from math import cos, isfinite, sin, sqrt, tanh\n\n"
+        "import numpy as np\n"
+        "from numba import njit\n\n"
+        "from backhoe.sim.kernel.arms import moment_arms as arms\n"
+        "from backhoe.sim.kernel.soil import soil_on_tip, tip_force_torques\n\n"
+        f"_jit = njit(cache={on_disk}, error_model='numpy', nogil=True)",
+    ]
+    if model is None:
+        parts += _closed_forms(plant, "dyn_plant", "grav_model")
+        parts.append("dyn_model = dyn_plant")
+    else:
+        parts += _closed_forms(plant, "dyn_plant", None)
+        parts += _closed_forms(model, "dyn_model", "grav_model")
+    if unit is not None:
+        parts += _closed_forms(unit, "dyn_unit", None)
+    parts.append(_kernel_source(plant.n, unit is not None))
+    return "\n\n\n".join(parts) + "\n"
 
 
-@functools.lru_cache(maxsize=16)
-def _arm_min_for(key, machine):
-    from backhoe.hydraulics.api import cylinder_jacobian, joint_limits
+@dataclass(frozen=True)
+class Build:
+    """A compiled kernel and where it came from: `source_hit` is true when the generated module
+    was read from the disk cache (no symbolic work); after a first call, `compiled_hit` is true
+    when numba loaded the machine code from its cache instead of compiling."""
 
-    lim = joint_limits(machine)
-    k = machine.n - 3
-    out = np.empty(3)
-    for c in range(3):
-        Q = np.tile(lim.mean(axis=1), (4001, 1))
-        Q[:, k + c] = np.linspace(lim[k + c, 0], lim[k + c, 1], 4001)
-        out[c] = np.abs(cylinder_jacobian(machine, Q)[:, c, k + c]).min()
-    # a margin for the moment arm between samples and for poses a little past the ends
-    return 0.5 * out
+    kernel: object
+    key: str
+    source_hit: bool
+    path: str | None
+
+    @property
+    def compiled_hit(self) -> bool:
+        return sum(self.kernel.stats.cache_hits.values()) > 0
+
+    @property
+    def compiled(self) -> bool:
+        return sum(self.kernel.stats.cache_misses.values()) > 0
+
+    def compiled_on_disk(self) -> bool:
+        """Whether numba's cache holds this kernel (its index file next to the module)."""
+        if self.path is None:
+            return False
+        p = Path(self.path)
+        return any((p.parent / "__pycache__").glob(f"{p.stem}.run-*.nbi"))
 
 
-def _arm_min(machine):
-    return _arm_min_for(machine.parameter_key(), machine)
+def build(machine, model=None, unit=None) -> Build:
+    """The kernel for the plant `machine`, the controller's `model` (None: the plant itself) and,
+    with soil, the plant with a unit point mass at the payload's centre (`unit`)."""
+    parts = [machine.n, unit is not None, machine.parameter_key()]
+    parts += [b"" if model is None else model.parameter_key()]
+    parts += [b"" if unit is None else unit.parameter_key()]
+    key = cache.key("kernel", *parts, *_DEPENDS)
+    if key not in _BUILDS:
+        mod, hit = cache.load_module(
+            "kernel", f"k_{key}", functools.partial(_module_source, machine, model, unit), ("run",)
+        )
+        b = Build(kernel=mod.run, key=key, source_hit=hit, path=getattr(mod, "__file__", None))
+        if b.path is None:
+            cache.notice("compiling the simulation kernel in memory (the cache folder "
+                         f"{cache.cache_dir()} is not writable)")  # fmt: skip
+        elif not b.compiled_on_disk():
+            cache.notice(f"compiling the simulation kernel for this {machine.n}-DOF machine "
+                         "(first run; later runs load it from the cache)")  # fmt: skip
+        _BUILDS[key] = b
+    return _BUILDS[key]
+
+
+_BUILDS: dict[str, Build] = {}
 
 
 def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k, stop_c, lo, hi, loads=None, soil=None, out=None):  # fmt: skip
@@ -382,12 +355,8 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
     Returns (N run, Q, QD, QDD, TAU, CMD, F (N, 3) cylinder forces, FS (N, 2) tip force in the
     digging plane, PV (N,) payload volume).
     """
-    from backhoe.sim.kernel import soil as _fast_soil
-
-    plant_src = _dynamics_source(machine)
-    model_src = plant_src if model is machine else _dynamics_source(model)
-    unit_src = None if soil is None else _dynamics_source(soil["unit"])
-    kernel = _jitted(machine.n, plant_src, model_src, unit_src)
+    same = model is machine or model.parameter_key() == machine.parameter_key()
+    kernel = build(machine, None if same else model, None if soil is None else soil["unit"]).kernel
     hyd = machine.hydraulics
     N, n = ref.q.shape
     if out is None:
@@ -397,23 +366,26 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
             np.zeros((N, 2)),
             np.zeros(N),
         )
-    Q, QD, QDD, TAU, CMD, F, FS, PV = out
-    push = np.array([c.push_capacity for c in hyd.cylinders])
-    pull = np.array([c.pull_capacity for c in hyd.cylinders])
-    FL = np.zeros((N, 3, 2)) if loads is None else np.ascontiguousarray(loads, dtype=float)
+    out = KernelOut(*out)
     if soil is None:
-        soil = dict(P=np.zeros(_fast_soil._SIZE), px=np.zeros(1), py=np.zeros(1), capacity=0.0,
-                    density=0.0)  # fmt: skip
-    ran = kernel(
-        model_src == plant_src, np.array(q0, float), np.array(qd0, float), ref.t, ref.q, ref.qd, ref.qdd,
-        np.asarray(kp, float), np.asarray(kd, float), 0 if law == "computed-torque" else 1,
-        np.asarray(machine.theta_offset, float), np.asarray(machine.gravity, float),
-        _geometry(machine), _arm_min(machine), push, pull, bool(force_limits), bool(end_stops),
-        np.asarray(lo, float), np.asarray(hi, float), np.asarray(stop_k, float), np.asarray(stop_c, float),
-        np.asarray(machine.friction_viscous, float), np.asarray(machine.friction_coulomb, float), 1e-3,
-        np.asarray(machine.a[n - 3:], float), loads is not None, FL,
-        soil["P"], soil["px"], soil["py"], float(soil["capacity"]), float(soil["density"]), 0.0,
-        np.ascontiguousarray(soil.get("dump", np.full(N, np.nan)), dtype=float),
-        Q, QD, QDD, TAU, CMD, F, FS, PV,
+        soil = dict(P=np.zeros(kernel_soil._SIZE), px=np.zeros(1), py=np.zeros(1),
+                    capacity=0.0, density=0.0)  # fmt: skip
+    f = np.asarray
+    args = KernelArgs(
+        same=same, q_0=np.array(q0, float), qd_0=np.array(qd0, float), T=ref.t, qref=ref.q,
+        qdref=ref.qd, qddref=ref.qdd, kp=f(kp, float), kd=f(kd, float),
+        law=0 if law == "computed-torque" else 1, off=f(machine.theta_offset, float),
+        g=f(machine.gravity, float), geo=arms.geometry(machine), arm_min=arms.arm_min(machine),
+        push=np.array([c.push_capacity for c in hyd.cylinders]),
+        pull=np.array([c.pull_capacity for c in hyd.cylinders]),
+        limits=bool(force_limits), stops=bool(end_stops), lo=f(lo, float), hi=f(hi, float),
+        sk=f(stop_k, float), sc=f(stop_c, float), visc=f(machine.friction_viscous, float),
+        coul=f(machine.friction_coulomb, float), eps=1e-3, la=f(machine.a[n - 3:], float),
+        loads=loads is not None,
+        FL=np.zeros((N, 3, 2)) if loads is None else np.ascontiguousarray(loads, dtype=float),
+        P=soil["P"], px=soil["px"], py=soil["py"], capacity=float(soil["capacity"]),
+        density=float(soil["density"]), pay_0=0.0,
+        DF=np.ascontiguousarray(soil.get("dump", np.full(N, np.nan)), dtype=float),
     )  # fmt: skip
-    return ran, Q, QD, QDD, TAU, CMD, F, FS, PV
+    ran = kernel(args, out)
+    return (ran, *out)

@@ -8,7 +8,8 @@ failure angle is found as in soil_force (721-point grid, then parabolas) on ente
 afterwards from the previous evaluation's angle (parabolas only), which finds the same minimum
 with 9 instead of 727 evaluations.
 
-`P` packs the soil and bucket numbers (see :func:`soil_parameters`).
+`P` packs the soil and bucket numbers (see :func:`soil_parameters`). The scalar functions are
+numba's ``register_jitable``: plain Python here, compiled into the kernel that calls them.
 """
 
 from __future__ import annotations
@@ -18,6 +19,14 @@ import math
 import numpy as np
 
 from backhoe.soil.models import BucketGeometry
+
+try:  # optional speed-up: compiled where a jitted caller uses them
+    from numba.extending import register_jitable as jitable
+except ImportError:  # pragma: no cover - exercised only without numba
+
+    def jitable(f):
+        return f
+
 
 # model codes
 MCKYES, BALOVNEV, ZELENIN, CONSTANT = 0, 1, 2, 3
@@ -52,6 +61,7 @@ def soil_parameters(model: str, soil, j: int, bucket, r_lip: float, min_rake: fl
     return P
 
 
+@jitable
 def terrain_height_and_slope(x, px, py):
     """h(x) and dh/dx of the polyline (px, py), flat beyond its ends (as Terrain)."""
     m = px.shape[0]
@@ -70,6 +80,7 @@ def terrain_height_and_slope(x, px, py):
     return py[j - 1] + (x - px[j - 1]) * slope, slope
 
 
+@jitable
 def fee_objective(beta, alpha, phi, delta, gd, c, ca, q):
     """McKyes' F / (w d) [Pa] at failure angle beta; inf where the wedge is inadmissible."""
     cot_a = math.cos(alpha) / math.sin(alpha)
@@ -84,6 +95,7 @@ def fee_objective(beta, alpha, phi, delta, gd, c, ca, q):
     return f if math.isfinite(f) else math.inf
 
 
+@jitable
 def parabola_vertex(x, h, f_lo, f_mid, f_hi):
     curv = f_lo - 2.0 * f_mid + f_hi
     if not (math.isfinite(curv) and curv > 0):
@@ -96,6 +108,7 @@ GRID = 721
 GRID_H = (math.pi / 2) / (GRID + 1)
 
 
+@jitable
 def fee_beta(alpha, phi, delta, gd, c, ca, q, warm):
     """The failure angle minimising the FEE force; `warm` the previous one or NaN."""
     h = GRID_H
@@ -135,6 +148,7 @@ def fee_beta(alpha, phi, delta, gd, c, ca, q, warm):
     return beta
 
 
+@jitable
 def balovnev_coefficient(x, phi, delta):
     sp = math.sin(phi)
     big = math.asin(math.sin(delta) / sp)
@@ -146,6 +160,7 @@ def balovnev_coefficient(x, phi, delta):
     )  # fmt: skip
 
 
+@jitable
 def cutting_force(P, d, alpha, q, warm):
     """(horizontal, vertical, failure angle) [N, N, rad] on a cut of depth d > 0 at rake alpha."""
     model = int(P[_MODEL])
@@ -186,6 +201,7 @@ def cutting_force(P, d, alpha, q, warm):
     return fh, -fh * cot_ad, math.nan
 
 
+@jitable
 def planar_points(qa, qb, qc, a0, a1, a2):
     """The arm pin, the bucket pivot and the tip in the digging plane [m] at DH angles
     (qa, qb, qc) (offsets added) of the boom, arm and bucket."""
@@ -195,6 +211,7 @@ def planar_points(qa, qb, qc, a0, a1, a2):
     return x1, y1, x2, y2, x2 + a2 * math.cos(c3), y2 + a2 * math.sin(c3)
 
 
+@jitable
 def generalised_force(x1, y1, x2, y2, tx, ty, fx, fy):
     """The generalised force [N m] on boom, arm and bucket of a force (fx, fy) [N] on the tip
     (tx, ty), with the arm pin at (x1, y1) and the bucket pivot at (x2, y2), all in the digging
@@ -203,12 +220,14 @@ def generalised_force(x1, y1, x2, y2, tx, ty, fx, fy):
     return tx * fy - ty * fx, (tx - x1) * fy - (ty - y1) * fx, (tx - x2) * fy - (ty - y2) * fx
 
 
+@jitable
 def tip_force_torques(qa, qb, qc, a0, a1, a2, fx, fy):
     """generalised_force at DH angles (qa, qb, qc) (offsets added)."""
     x1, y1, x2, y2, tx, ty = planar_points(qa, qb, qc, a0, a1, a2)
     return generalised_force(x1, y1, x2, y2, tx, ty, fx, fy)
 
 
+@jitable
 def soil_on_tip(qa, qb, qc, va, vb, vc, payload, a0, a1, a2, P, px, py, warm):
     """At DH angles (qa, qb, qc) (offsets added) and rates: the generalised soil force on the three
     planar joints [N m], the soil force on the tip in the digging plane (Fx, Fy) [N], the rate the

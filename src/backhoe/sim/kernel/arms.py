@@ -1,0 +1,94 @@
+"""The moment arms ds/dtheta of the three cylinders on scalars, for the compiled kernel.
+
+The same geometry as :func:`backhoe.hydraulics.geometry.cylinder_kinematics` (boom and arm
+cylinders between two bodies, the bucket cylinder through the four-bar linkage), differentiated
+by hand for one pose at a time; tests/sim/test_kernel.py checks it against
+:func:`backhoe.hydraulics.api.cylinder_jacobian`, the one source of the geometry.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from backhoe.hydraulics.api import cylinder_jacobian, joint_limits
+from backhoe.sim.kernel.soil import jitable
+
+__all__ = ["moment_arms", "geometry", "arm_min"]
+
+
+@jitable
+def moment_arms(qa, qb, qc, geo):
+    """ds/dtheta [m/rad] of (boom, arm, bucket) at the DH angles (qa, qb, qc) [rad] with the
+    offsets already added; geo (5, 4) packs the cylinder and four-bar constants (see geometry)."""
+    c, s = math.cos(qa), math.sin(qa)
+    px = c * geo[0, 0] - s * geo[0, 1]
+    py = s * geo[0, 0] + c * geo[0, 1]
+    rx, ry = px - geo[0, 2], py - geo[0, 3]
+    da = (rx * (-py) + ry * px) / math.sqrt(rx * rx + ry * ry)
+    c, s = math.cos(qb), math.sin(qb)
+    px = c * geo[1, 0] - s * geo[1, 1]
+    py = s * geo[1, 0] + c * geo[1, 1]
+    rx, ry = px - geo[1, 2], py - geo[1, 3]
+    db = (rx * (-py) + ry * px) / math.sqrt(rx * rx + ry * ry)
+    c, s = math.cos(qc), math.sin(qc)
+    cx = c * geo[2, 0] - s * geo[2, 1]
+    cy = s * geo[2, 0] + c * geo[2, 1]
+    ax, ay, ls, lc = geo[3, 0], geo[3, 1], geo[3, 2], geo[3, 3]
+    sign, dx, dy = geo[2, 2], geo[2, 3], geo[4, 0]
+    ux, uy = cx - ax, cy - ay
+    d = math.sqrt(ux * ux + uy * uy)
+    a = (ls * ls - lc * lc + d * d) / (2 * d)
+    h = math.sqrt(max(ls * ls - a * a, 0.0))
+    ux, uy = ux / d, uy / d
+    kx = ax + a * ux - sign * h * uy
+    ky = ay + a * uy + sign * h * ux
+    r1x, r1y = kx - ax, ky - ay
+    r2x, r2y = kx - cx, ky - cy
+    det = r1x * r2y - r1y * r2x
+    rhs2 = r2x * (-cy) + r2y * cx
+    kdx, kdy = -r1y * rhs2 / det, r1x * rhs2 / det
+    ex, ey = kx - dx, ky - dy
+    dc = (ex * kdx + ey * kdy) / math.sqrt(ex * ex + ey * ey)
+    return da, db, dc
+
+
+def geometry(machine) -> np.ndarray:
+    """(5, 4) the constants of moment_arms [m; the four-bar's assembly sign]: per cylinder the
+    moving end in the child's frame shifted by the child's DH a, and the fixed end."""
+    hyd = machine.hydraulics
+    k = machine.n - 3
+    geo = np.zeros((5, 4))
+    for j, (parent, child) in enumerate((("base", "boom"), ("boom", "arm"))):
+        cyl = hyd.cylinders[j]
+        ends = {cyl.cap_body: cyl.cap_point, cyl.rod_body: cyl.rod_point}
+        geo[j, :2] = np.asarray(ends[child]) + [machine.a[k + j], 0.0]
+        geo[j, 2:] = ends[parent]
+    fb = hyd.linkage
+    cyl = hyd.cylinders[2]
+    fixed = cyl.cap_point if cyl.cap_body == "arm" else cyl.rod_point
+    geo[2, :2] = np.asarray(fb.bucket_pin) + [machine.a[-1], 0.0]
+    geo[2, 2], geo[2, 3], geo[4, 0] = fb.assembly, fixed[0], fixed[1]
+    geo[3] = [fb.side_pivot[0], fb.side_pivot[1], fb.side_length, fb.connecting_length]
+    return geo
+
+
+@functools.lru_cache(maxsize=16)
+def _arm_min_for(key, machine):
+    lim = joint_limits(machine)
+    k = machine.n - 3
+    out = np.empty(3)
+    for c in range(3):
+        Q = np.tile(lim.mean(axis=1), (4001, 1))
+        Q[:, k + c] = np.linspace(lim[k + c, 0], lim[k + c, 1], 4001)
+        out[c] = np.abs(cylinder_jacobian(machine, Q)[:, c, k + c]).min()
+    # a margin for the moment arm between samples and for poses a little past the ends
+    return 0.5 * out
+
+
+def arm_min(machine) -> np.ndarray:
+    """(3,) [m/rad] half the smallest |ds/dtheta| of each cylinder over its joint's range: below
+    capacity times this, no cylinder can saturate (the kernel skips the limits)."""
+    return _arm_min_for(machine.parameter_key(), machine)
