@@ -8,8 +8,10 @@ command group adds its subcommands (``add_parsers``).
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 
+import backhoe
 from backhoe.cli import cycles, dynamics, hydraulics, simulate, soil
 from backhoe.cli.common import Parser
 from backhoe.errors import BackhoeError
@@ -17,14 +19,27 @@ from backhoe.errors import BackhoeError
 
 def build_parser() -> argparse.ArgumentParser:
     p = Parser(prog="backhoe", description="Dynamics of hydraulic backhoe excavators.")
+    p.add_argument("--version", action="version", version=f"backhoe {backhoe.__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
     for group in (dynamics, hydraulics, cycles, soil, simulate):
         group.add_parsers(sub)
     return p
 
 
+def _show_compile_notices() -> None:
+    """A first run's slow builds (derivation, kernel compile) announce themselves on stderr."""
+    log = logging.getLogger("backhoe.compile")
+    if not log.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("backhoe: %(message)s ..."))
+        log.addHandler(handler)
+        log.setLevel(logging.INFO)
+        log.propagate = False
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    _show_compile_notices()
     try:
         return args.func(args)
     except BackhoeError as err:

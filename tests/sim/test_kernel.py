@@ -1,0 +1,310 @@
+"""The compiled kernel (backhoe.sim.kernel): against the numpy path of backhoe.simulate, its
+moment arms against the one source of the cylinder geometry, and its on-disk cache.
+
+References: the numpy path (simulate(fast=False)) integrates the same ODE with the same RK4
+steps, so the two agree to rounding (soil runs: to the sensitivity of the cut's on/off
+switching, ~1e-9 rad measured); backhoe.hydraulics.api.cylinder_jacobian gives ds/dq from
+hydraulics/geometry.py.
+
+Tests that need numba fail without it, unless BACKHOE_ALLOW_NO_NUMBA=1 lets them skip.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import backhoe
+from backhoe.dynamics import cache, lagrange
+from backhoe.hydraulics.api import cylinder_jacobian
+
+SRC = str(Path(backhoe.__file__).parents[1])
+
+
+@pytest.fixture
+def requires_numba():
+    if importlib.util.find_spec("numba") is None:
+        if os.environ.get("BACKHOE_ALLOW_NO_NUMBA") == "1":
+            pytest.skip("numba is not installed (BACKHOE_ALLOW_NO_NUMBA=1)")
+        pytest.fail(
+            "numba is not installed: pip install 'backhoe[fast]' (or set BACKHOE_ALLOW_NO_NUMBA=1)"
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# the kernel against the numpy path: one table
+# --------------------------------------------------------------------------------------------
+
+EXACT = dict(q=1e-12, tau=(1e-10, 1e-7), cylinder_force=(1e-10, 1e-6), energy=(1e-12, 1e-9))
+LOADED = dict(q=1e-12, tau=(1e-10, 1e-7), soil_force=(0, 1e-9))
+SOIL = dict(q=1e-7, payload_volume=(0, 1e-9), soil_force=(1e-6, None))  # atol relative to peak
+
+
+def _heavier(m):
+    return dataclasses.replace(m, mass=m.mass + np.array([0.0, 0.0, 10.0]))
+
+
+def _stops_q0(m):
+    """Started past the bucket's stroke end and 0.2 rad off the boom's reference."""
+    lo, hi = backhoe.joint_limits(m).T
+    q0 = backhoe.sample_cycle(m, "paper-dig", dt=1e-2).q[0] + [-0.2, 0.0, 0.0]
+    q0[2] = hi[2] + 0.02
+    return q0
+
+
+def _batch_q0(m):
+    rng = np.random.default_rng(20261212)
+    return backhoe.sample_cycle(m, "paper-dig", dt=1e-2).q[0] + rng.normal(scale=1e-3, size=(3, 3))
+
+
+TERRAIN = "profile:1.0,-0.45,2.0,-0.6,2.6,-0.75,3.5,-0.65"
+CASES = {
+    # id: (machine, cycle, simulate keywords (callables of the machine are evaluated), tolerances)
+    "bare": ("mini", "paper-dig", dict(cycle_loads=False), EXACT),
+    "bare, mismatched model": ("mini", "paper-dig", dict(cycle_loads=False, model=_heavier), EXACT),
+    "pd-gravity": ("mini", "paper-dig", dict(cycle_loads=False, controller="pd-gravity"), EXACT),
+    "pd-gravity, mismatched model": ("mini", "paper-dig", dict(
+        cycle_loads=False, controller="pd-gravity", model=_heavier), EXACT),
+    "limits and stops act": ("mini", "paper-dig", dict(
+        cycle_loads=False, q0=_stops_q0, gains={"kp": [400.0] * 3, "kd": [40.0] * 3}), EXACT),
+    "batch of 3": ("mini", "paper-dig", dict(cycle_loads=False, q0=_batch_q0), EXACT),
+    "cycle loads, paper-dig": ("mini", "paper-dig", {}, LOADED),
+    "cycle loads, work-cycle": ("mini", "work-cycle", {}, LOADED),
+    "soil mckyes": ("mini", "work-cycle", dict(
+        soil="loam", soil_model="mckyes", terrain="flat:-0.6"), SOIL),
+    "soil balovnev": ("mini", "work-cycle", dict(
+        soil="loam", soil_model="balovnev", terrain="flat:-0.6"), SOIL),
+    "soil constant": ("mini", "work-cycle", dict(
+        soil=backhoe.ResistiveForce(3000.0, 0.1, 0.2), soil_model="constant",
+        terrain="flat:-0.6"), SOIL),
+    "soil on a terrain profile": ("mini", "work-cycle", dict(
+        soil="loam", soil_model="balovnev", terrain=TERRAIN), SOIL),
+    "4-DOF": ("swing", "work-cycle-swing", dict(cycle_loads=False), EXACT),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_kernel_equals_numpy_path(case, request, requires_numba):
+    name, cycle, kw, tol = CASES[case]
+    m = request.getfixturevalue(name)
+    kw = {k: v(m) if callable(v) and k in ("model", "q0") else v for k, v in kw.items()}
+    a = backhoe.simulate(m, cycle, dt=1e-2, fast=False, **kw)
+    b = backhoe.simulate(m, cycle, dt=1e-2, fast=True, **kw)
+    assert a.success and b.success, (a.message, b.message)
+    assert b.q.shape == a.q.shape
+    if "soil" in kw:
+        assert np.abs(a.soil_force).max() > 1e3  # it digs
+        if kw["terrain"] == "flat:-0.6":
+            _assert_dump_empties_the_bucket(m, a)
+    if tol is LOADED:
+        assert np.abs(a.soil_force).max() > 1e3  # the loads act
+    if case == "limits and stops act":
+        lo, hi = backhoe.joint_limits(m).T
+        assert (np.abs(a.tau - a.tau_command) > 1.0).any(axis=1).sum() > 10  # limited steps
+        assert ((a.q > hi) | (a.q < lo)).any(axis=1).sum() > 10  # past a stroke end
+    np.testing.assert_allclose(b.q, a.q, atol=tol["q"])
+    for field, (rtol, atol) in tol.items():
+        if field == "q":
+            continue
+        ref = getattr(a, field)
+        if atol is None:  # relative to the peak
+            rtol, atol = 0, rtol * np.abs(ref).max()
+        np.testing.assert_allclose(getattr(b, field), ref, rtol=rtol, atol=atol, err_msg=field)
+
+
+def _assert_dump_empties_the_bucket(m, a):
+    """The payload fills, and the dump segment empties it linearly to zero at its end."""
+    ref = backhoe.sample_cycle(m, "work-cycle", dt=1e-2)
+    (idx,) = ref.dump_segments
+    sel = np.flatnonzero(ref.segment == idx)
+    assert a.payload_volume[sel[0] - 1] > 0.01
+    assert a.payload_volume[sel[-1]] == pytest.approx(0, abs=1e-15)
+    assert np.all(np.diff(a.payload_volume[sel]) < 0)
+
+
+def test_kernel_soil_batch_equals_single_runs(mini, requires_numba):
+    """A list of soils runs one rollout per soil, each as it would alone."""
+    names = ["loam", "dry-sand", "clay-loam"]
+    kw = dict(dt=1e-2, terrain="flat:-0.6", fast=True)
+    batch = backhoe.simulate(mini, "work-cycle", soil=names, **kw)
+    for j, name in enumerate(names):
+        one = backhoe.simulate(mini, "work-cycle", soil=name, **kw)
+        np.testing.assert_allclose(batch.q[j], one.q, atol=1e-12)
+        np.testing.assert_allclose(batch.payload_volume[j], one.payload_volume, atol=1e-12)
+    peak = np.abs(batch.soil_force).max(axis=(1, 2))
+    assert np.ptp(peak) > 0.1 * peak.max()  # the soils differ
+
+
+def test_kernel_refuses_what_it_cannot_do(mini, requires_numba):
+    for kw in (dict(noise=1e-3), dict(controller="cylinder-pid"), dict(integrator="solve_ivp"),
+               dict(hold=False)):  # fmt: skip
+        with pytest.raises(backhoe.BackhoeError, match="`fast=True` needs"):
+            backhoe.simulate(mini, "paper-dig", dt=1e-2, fast=True, **kw)
+
+
+# --------------------------------------------------------------------------------------------
+# the moment arms against hydraulics/geometry.py (through cylinder_jacobian)
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", ["mini", "swing"])
+def test_moment_arms_equal_cylinder_jacobian(name, request, rng):
+    from backhoe.sim.kernel import arms  # plain Python without numba (register_jitable)
+
+    m = request.getfixturevalue(name)
+    lim = backhoe.joint_limits(m)
+    q = lim[:, 0] + rng.random((50, m.n)) * (lim[:, 1] - lim[:, 0])
+    k = m.n - 3
+    jac = cylinder_jacobian(m, q)
+    geo = arms.geometry(m)
+    th = q + m.theta_offset
+    got = np.array([arms.moment_arms(*t[k:], geo) for t in th])
+    want = np.stack([jac[:, c, k + c] for c in range(3)], axis=1)
+    np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
+    assert np.all(np.abs(want) > arms.arm_min(m))  # arm_min is below every sampled arm
+
+
+# --------------------------------------------------------------------------------------------
+# the on-disk cache
+# --------------------------------------------------------------------------------------------
+
+PROBE = """
+import json, sys, backhoe
+from backhoe.sim.kernel import codegen
+m = backhoe.load_machine("mini-backhoe")
+r = backhoe.simulate(m, "paper-dig", dt=1e-2, cycle_loads=False, fast=True)
+b = codegen.build(m)
+print(json.dumps(dict(success=bool(r.success), source_hit=b.source_hit, path=b.path,
+                      compiled=b.compiled, compiled_hit=b.compiled_hit, q_end=r.q[-1].tolist())))
+"""
+
+
+def _probe(cache_dir):
+    env = dict(os.environ, BACKHOE_CACHE_DIR=str(cache_dir), PYTHONPATH=SRC)
+    out = subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True,
+                         check=True)  # fmt: skip
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _cli(cache_dir):
+    env = dict(os.environ, BACKHOE_CACHE_DIR=str(cache_dir), PYTHONPATH=SRC)
+    cmd = [sys.executable, "-m", "backhoe", "simulate", "--machine", "mini-backhoe", "--cycle",
+           "paper-dig", "--dt", "0.01", "--no-cycle-loads"]  # fmt: skip
+    return subprocess.run(cmd, env=env, capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def warm(tmp_path_factory):
+    """A cache folder after one CLI run (the first compiles) and the second run's output."""
+    d = tmp_path_factory.mktemp("cache")
+    first, second = _cli(d), _cli(d)
+    return d, first, second
+
+
+def test_cli_announces_only_the_first_compile(warm, requires_numba):
+    _, first, second = warm
+    assert first.returncode == 0 and second.returncode == 0, first.stderr + second.stderr
+    assert "backhoe: compiling the simulation kernel" in first.stderr
+    assert "compiling" not in second.stderr and "deriving" not in second.stderr
+    assert first.stdout == second.stdout  # the same run
+
+
+def test_fresh_process_hits_the_cache(warm, requires_numba):
+    d, _, _ = warm
+    got = _probe(d)
+    assert got["success"] and got["source_hit"] and got["compiled_hit"] and not got["compiled"]
+    assert Path(got["path"]).parent == d / "kernel"
+
+
+def test_same_process_hits_the_cache(warm, monkeypatch, mini, requires_numba):
+    from backhoe.sim.kernel import codegen
+
+    monkeypatch.setenv("BACKHOE_CACHE_DIR", str(warm[0]))
+    assert codegen.build(mini) is codegen.build(mini)
+
+
+def test_changed_parameter_misses(warm, monkeypatch, mini, requires_numba):
+    from backhoe.sim.kernel import codegen
+
+    monkeypatch.setenv("BACKHOE_CACHE_DIR", str(warm[0]))
+    other = dataclasses.replace(mini, mass=mini.mass * 1.01)
+    b, c = codegen.build(mini), codegen.build(other)
+    assert b.key != c.key and not c.source_hit
+    assert lagrange.parameter_values(other) != lagrange.parameter_values(mini)
+
+
+def test_corrupt_entries_are_ignored_and_rewritten(warm, tmp_path, requires_numba):
+    d = tmp_path / "cache"
+    shutil.copytree(warm[0], d)
+    want = _probe(warm[0])
+    module = d / "kernel" / Path(want["path"]).name
+    module.write_text("this is not python")
+    for p in (d / "lagrange").glob("*.pickle"):
+        p.write_bytes(b"not a pickle")
+    got = _probe(d)
+    assert got["success"] and not got["source_hit"] and got["compiled"]
+    assert got["q_end"] == want["q_end"]
+    compile(module.read_text(), str(module), "exec")  # rewritten as a module
+    assert _probe(d)["source_hit"]
+
+
+def test_unwritable_cache_dir_still_runs(warm, tmp_path, requires_numba):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    got = _probe(blocker / "cache")  # a folder below a regular file cannot be made
+    assert got["success"] and got["path"] is None and got["compiled"]
+    assert got["q_end"] == _probe(warm[0])["q_end"]
+
+
+def test_cache_write_is_atomic_and_reports_unwritable(tmp_path, monkeypatch):
+    monkeypatch.setenv("BACKHOE_CACHE_DIR", str(tmp_path))
+    path = cache.write("kind", "entry", b"one")
+    assert path == tmp_path / "kind" / "entry" and cache.read("kind", "entry") == b"one"
+    cache.write("kind", "entry", b"two")
+    assert cache.read("kind", "entry") == b"two"
+    assert [p.name for p in (tmp_path / "kind").iterdir()] == ["entry"]  # no temporary left
+    (tmp_path / "file").write_text("")
+    monkeypatch.setenv("BACKHOE_CACHE_DIR", str(tmp_path / "file"))
+    assert cache.write("kind", "entry", b"x") is None and cache.read("kind", "entry") is None
+
+
+def test_cache_folder_resolution(monkeypatch, tmp_path):
+    monkeypatch.setenv("BACKHOE_CACHE_DIR", str(tmp_path / "a"))
+    assert cache.cache_dir() == tmp_path / "a"
+    monkeypatch.delenv("BACKHOE_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "x"))
+    assert cache.cache_dir() == tmp_path / "x" / "backhoe"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    assert cache.cache_dir() == Path.home() / ".cache" / "backhoe"
+
+
+def test_derivation_from_disk_equals_a_fresh_one(tmp_path, monkeypatch, mini):
+    """The pickled derivation read back equals deriving again."""
+    monkeypatch.setenv("BACKHOE_CACHE_DIR", str(tmp_path))
+    structure = lagrange._structure(mini)
+    fresh = lagrange._derive_now(structure)
+    lagrange._derive.cache_clear()
+    try:
+        lagrange._derive(structure)  # derived and written
+        assert list((tmp_path / "lagrange").glob("derivation_*.pickle"))
+        lagrange._derive.cache_clear()
+        again = lagrange._derive(structure)  # read from the disk
+    finally:
+        lagrange._derive.cache_clear()
+    assert again.M == fresh.M and again.C == fresh.C and again.G == fresh.G
+    assert again.params == fresh.params
+
+
+def test_version_flag():
+    out = subprocess.run([sys.executable, "-m", "backhoe", "--version"], capture_output=True,
+                         text=True, env=dict(os.environ, PYTHONPATH=SRC))  # fmt: skip
+    assert out.returncode == 0 and out.stdout.strip() == f"backhoe {backhoe.__version__}"
