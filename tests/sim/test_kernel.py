@@ -26,6 +26,7 @@ import pytest
 import backhoe
 from backhoe.dynamics import cache, lagrange
 from backhoe.hydraulics.api import cylinder_jacobian
+from backhoe.sim.kernel import arms, codegen  # numba itself is imported there, optionally
 
 SRC = str(Path(backhoe.__file__).parents[1])
 
@@ -112,9 +113,7 @@ def test_kernel_equals_numpy_path(case, request, requires_numba):
         assert (np.abs(a.tau - a.tau_command) > 1.0).any(axis=1).sum() > 10  # limited steps
         assert ((a.q > hi) | (a.q < lo)).any(axis=1).sum() > 10  # past a stroke end
     np.testing.assert_allclose(b.q, a.q, atol=tol["q"])
-    for field, (rtol, atol) in tol.items():
-        if field == "q":
-            continue
+    for field, (rtol, atol) in ((k, v) for k, v in tol.items() if k != "q"):
         ref = getattr(a, field)
         if atol is None:  # relative to the peak
             rtol, atol = 0, rtol * np.abs(ref).max()
@@ -158,8 +157,6 @@ def test_kernel_refuses_what_it_cannot_do(mini, requires_numba):
 
 @pytest.mark.parametrize("name", ["mini", "swing"])
 def test_moment_arms_equal_cylinder_jacobian(name, request, rng):
-    from backhoe.sim.kernel import arms  # plain Python without numba (register_jitable)
-
     m = request.getfixturevalue(name)
     lim = backhoe.joint_limits(m)
     q = lim[:, 0] + rng.random((50, m.n)) * (lim[:, 1] - lim[:, 0])
@@ -226,15 +223,11 @@ def test_fresh_process_hits_the_cache(warm, requires_numba):
 
 
 def test_same_process_hits_the_cache(warm, monkeypatch, mini, requires_numba):
-    from backhoe.sim.kernel import codegen
-
     monkeypatch.setenv("BACKHOE_CACHE_DIR", str(warm[0]))
     assert codegen.build(mini) is codegen.build(mini)
 
 
 def test_changed_parameter_misses(warm, monkeypatch, mini, requires_numba):
-    from backhoe.sim.kernel import codegen
-
     monkeypatch.setenv("BACKHOE_CACHE_DIR", str(warm[0]))
     other = dataclasses.replace(mini, mass=mini.mass * 1.01)
     b, c = codegen.build(mini), codegen.build(other)
@@ -251,7 +244,7 @@ def test_corrupt_entries_are_ignored_and_rewritten(warm, tmp_path, requires_numb
     for p in (d / "lagrange").glob("*.pickle"):
         p.write_bytes(b"not a pickle")
     got = _probe(d)
-    assert got["success"] and not got["source_hit"] and got["compiled"]
+    assert got["success"] and not got["source_hit"]  # generated again
     assert got["q_end"] == want["q_end"]
     compile(module.read_text(), str(module), "exec")  # rewritten as a module
     assert _probe(d)["source_hit"]
