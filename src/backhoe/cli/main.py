@@ -8,11 +8,13 @@ command group adds its subcommands (``add_parsers``).
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import sys
 
 import numpy as np
 
+import backhoe
 from backhoe.cli import cycles, dynamics, hydraulics, simulate, soil
 from backhoe.cli.common import Parser
 from backhoe.errors import BackhoeError
@@ -20,10 +22,22 @@ from backhoe.errors import BackhoeError
 
 def build_parser() -> argparse.ArgumentParser:
     p = Parser(prog="backhoe", description="Dynamics of hydraulic backhoe excavators.")
+    p.add_argument("--version", action="version", version=f"backhoe {backhoe.__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
     for group in (dynamics, hydraulics, cycles, soil, simulate):
         group.add_parsers(sub)
     return p
+
+
+def _show_compile_notices() -> None:
+    """A first run's slow builds (derivation, kernel compile) announce themselves on stderr."""
+    log = logging.getLogger("backhoe.compile")
+    if not log.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("backhoe: %(message)s ..."))
+        log.addHandler(handler)
+        log.setLevel(logging.INFO)
+        log.propagate = False
 
 
 # the status of a process killed by SIGPIPE, as `yes | head -1` leaves `yes`
@@ -37,6 +51,7 @@ def main(argv=None) -> int:
     (``cli.common.dumps``, ``soil_force``) and a non-finite one is a one-line error instead.
     When the reader of stdout goes away (``backhoe ... | head``), it exits quietly.
     """
+    _show_compile_notices()
     try:
         with np.errstate(all="ignore"):
             args = build_parser().parse_args(argv)
