@@ -39,7 +39,10 @@ DEFERRED = {
     "matplotlib": "0.4 s to import; only figure writers need it",
     "matplotlib.pyplot": "as matplotlib",
     "matplotlib.animation": "as matplotlib",
-    "scipy.integrate": "only the solve_ivp integrator needs it",
+    "scipy.integrate": "0.7 s to import (scipy.special); only solve_ivp and the cycle energy integral need it",
+    "backhoe.dynamics.symbolic": "imports SymPy (0.4-0.7 s); needed only when a disk cache misses or for LaTeX",
+    "sympy": "as backhoe.dynamics.symbolic",
+    "scipy.optimize": "0.4-0.6 s to import; only the ratings' pose search needs it",
 }
 
 
@@ -131,8 +134,11 @@ def test_no_private_name_crosses_a_package():
 def test_imports_are_at_module_level():
     bad = [
         f"{path.relative_to(SRC)}:{node.lineno} imports {module} inside a function"
-        for path, _, node, module, _, in_func in _all_imports()
-        if in_func and module not in DEFERRED and module.split(".")[0] not in DEFERRED
+        for path, _, node, module, names, in_func in _all_imports()
+        if in_func
+        and module not in DEFERRED
+        and module.split(".")[0] not in DEFERRED
+        and not all(f"{module}.{name}" in DEFERRED for name in names or ["?"])
     ]
     assert not bad, f"{len(bad)} function-level imports:\n" + "\n".join(bad)
 

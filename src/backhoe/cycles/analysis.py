@@ -7,7 +7,6 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
 
 from backhoe.cycles.sampling import Trajectory, sample_cycle
 from backhoe.dynamics import api as dyn
@@ -319,6 +318,8 @@ def analyze_cycle(
     kinetic = dyn.kinetic_energy(machine, q, qd, method=method)
     # under the paper's conventions gravity acts with the opposite sign, so must its potential
     potential = dyn.get_conventions(conventions).gravity_sign * dyn.potential_energy(machine, q)
+    from scipy.integrate import cumulative_trapezoid  # 0.7 s import: deferred
+
     energy = {
         "actuator_work": cumulative_trapezoid(power, t, initial=0.0),
         "kinetic": kinetic - kinetic[0],

@@ -29,7 +29,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from backhoe.batching import joint_batches
 from backhoe.errors import InputError
@@ -104,6 +103,8 @@ def _argmax(f, lo, hi):
     """The maximiser of a scalar function on [lo, hi] (bounded Brent search)."""
     if hi <= lo:
         return lo
+    from scipy.optimize import minimize_scalar  # 0.4-0.6 s import: deferred
+
     res = minimize_scalar(
         lambda x: -f(x), bounds=(lo, hi), method="bounded", options={"xatol": 1e-12}
     )

@@ -27,7 +27,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import sympy as sp
 
 from backhoe.dynamics import cache, lagrange
 from backhoe.sim.kernel import arms
@@ -70,6 +69,8 @@ def _closed_forms(machine, dynamics: str, gravity: str | None) -> list[str]:
     """Sources of ``dynamics(q0.., d0.., gx, gy, gz)`` -> the tuple (M row-major, C qd + G) and,
     if named, ``gravity(q0.., gx, gy, gz)`` -> the tuple G, for this machine's numbers [SI,
     rad], each decorated ``@_jit``."""
+    import sympy as sp  # only when the generated module is not in the cache
+
     sm = lagrange.symbolic_model(machine)
     vals = {sym: float(lagrange.link_values(machine, i)[key]) for i, key, sym in sm.params}
     n = machine.n
