@@ -24,7 +24,7 @@ import numpy as np
 import pytest
 
 import backhoe
-from backhoe.dynamics import cache, lagrange
+from backhoe.dynamics import cache, lagrange, symbolic
 from backhoe.hydraulics.api import cylinder_jacobian
 from backhoe.sim.kernel import arms, codegen  # numba itself is imported there, optionally
 
@@ -284,7 +284,7 @@ def test_derivation_from_disk_equals_a_fresh_one(tmp_path, monkeypatch, mini):
     """The pickled derivation read back equals deriving again."""
     monkeypatch.setenv("BACKHOE_CACHE_DIR", str(tmp_path))
     structure = lagrange._structure(mini)
-    fresh = lagrange._derive_now(structure)
+    fresh = symbolic.derive(structure)
     lagrange._derive.cache_clear()
     try:
         lagrange._derive(structure)  # derived and written
