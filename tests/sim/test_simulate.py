@@ -755,3 +755,30 @@ def test_compiled_kernel_equals_numpy_path_on_a_terrain_profile(mini):
     np.testing.assert_allclose(b.q, a.q, atol=1e-7)
     np.testing.assert_allclose(b.soil_force, a.soil_force, atol=1e-6 * np.abs(a.soil_force).max())
     np.testing.assert_allclose(b.payload_volume, a.payload_volume, atol=1e-9)
+
+
+def test_cycle_starting_with_a_dump_segment(mini):
+    """Once a bug: on the numpy path a cycle whose first segment is ``dump = true`` raised
+    UnboundLocalError (the payload at the dump's start was only taken on entering it from an
+    earlier segment). An empty bucket that dumps stays empty (reference: mass balance, the
+    payload only falls over a dump segment), and the kernel gives the same run."""
+    a, b = _pose(mini, 0.4), _pose(mini, 0.45)
+    cyc = cycle_from_dict(
+        {
+            "name": "dump-first",
+            "start_deg": np.degrees(a).tolist(),
+            "segments": [
+                {"name": "dump", "kind": "joint", "profile": "quintic", "duration": 0.1,
+                 "target_deg": np.degrees(b).tolist(), "dump": True},
+                {"name": "back", "kind": "joint", "profile": "quintic", "duration": 0.1,
+                 "target_deg": np.degrees(a).tolist()},
+            ],
+        }
+    )  # fmt: skip
+    kw = dict(dt=1e-2, soil="loam", terrain="flat:-0.6")
+    r = backhoe.simulate(mini, cyc, fast=False, **kw)
+    assert r.outcomes.integration_ok, r.message
+    assert np.all(r.payload_volume == 0.0)
+    if backhoe.sim.kernel.codegen.available():
+        f = backhoe.simulate(mini, cyc, fast=True, **kw)
+        np.testing.assert_allclose(f.q, r.q, atol=1e-12)
