@@ -29,6 +29,8 @@ __all__ = [
     "make_controller",
     "gain_batch",
     "CONTROLLERS",
+    "CT_OMEGA",
+    "computed_torque_bandwidth",
 ]
 
 CONTROLLERS = ("computed-torque", "pd-gravity", "cylinder-pid")
@@ -166,15 +168,30 @@ def _mid_range_inertia(key, machine):
     return np.diag(dyn.mass_matrix(machine, mid, method="lagrange-euler"))
 
 
-# default gains (docs/simulation.md): error dynamics with natural frequency 10 rad/s, critical damping
-_OMEGA = 10.0
+# Default gains (docs/simulation.md). Computed torque: the normalised error dynamics
+# e'' + kd e' + kp e = M^-1 d (d: what the model leaves out, e.g. a tip load) with kp = wn^2,
+# kd = 2 wn (critical damping) at CT_OMEGA = 50 rad/s, so that a steady disturbance leaves
+# e = M^-1 d / wn^2: 1/25 of what the former 10 rad/s left. A digital loop at 1/dt holds it
+# only for wn dt well below 1 (held-torque PD on a double integrator is unstable at wn dt = 1),
+# so wn is lowered to DIGITAL_OMEGA_DT / dt for steps above 4 ms. PD-gravity keeps 10 rad/s on
+# the mid-range inertia (its loop frequency varies with the pose's inertia).
+CT_OMEGA = 50.0  # rad/s
+DIGITAL_OMEGA_DT = 0.2  # largest wn dt of the default computed-torque gains
+_OMEGA = 10.0  # rad/s: the PD-gravity defaults
 
 
-def make_controller(name: str, model, gains: dict | None = None):
+def computed_torque_bandwidth(dt: float | None = None) -> float:
+    """The default computed-torque natural frequency [rad/s]: CT_OMEGA, lowered to
+    DIGITAL_OMEGA_DT / dt for a digital controller at a step dt [s] above 4 ms."""
+    return CT_OMEGA if dt is None else min(CT_OMEGA, DIGITAL_OMEGA_DT / dt)
+
+
+def make_controller(name: str, model, gains: dict | None = None, dt: float | None = None):
     """A controller by name with gains from `gains` (keys kp, kd, ki; scalars or per joint) or the
-    documented defaults: computed torque kp = 100 1/s^2, kd = 20 1/s; PD-gravity kp = 100 diag(M)
-    at the model's mid-range pose, kd = 20 diag(M); cylinder PID kp = 2e6 N/m, ki = 0,
-    kd = 2e5 N s/m."""
+    documented defaults: computed torque kp = wn^2 1/s^2, kd = 2 wn 1/s with wn =
+    computed_torque_bandwidth(dt) (50 rad/s; `dt` [s] is the step of a digital controller, None
+    for a continuous one); PD-gravity kp = 100 diag(M) at the model's mid-range pose,
+    kd = 20 diag(M); cylinder PID kp = 2e6 N/m, ki = 0, kd = 2e5 N s/m."""
     if name not in CONTROLLERS:
         raise InputError(
             f"`controller` must be one of {CONTROLLERS} or None (passive); got {name!r}"
@@ -187,10 +204,11 @@ def make_controller(name: str, model, gains: dict | None = None):
         )
     n = model.n
     if name == "computed-torque":
+        wn = computed_torque_bandwidth(dt)
         return ComputedTorque(
             model,
-            _gains("kp", gains.get("kp", _OMEGA**2), n),
-            _gains("kd", gains.get("kd", 2 * _OMEGA), n),
+            _gains("kp", gains.get("kp", wn**2), n),
+            _gains("kd", gains.get("kd", 2 * wn), n),
         )
     if name == "pd-gravity":
         diag = mid_range_inertia(model)

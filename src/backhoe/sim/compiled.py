@@ -1,0 +1,70 @@
+"""The runner on the compiled kernel (:mod:`backhoe.sim.kernel`): one rollout per call of
+``codegen.run_fast``, the rollouts after the first on one thread per core (the kernel releases
+the GIL and the rollouts are independent)."""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from backhoe.sim.kernel import codegen
+from backhoe.sim.kernel import soil as kernel_soil
+from backhoe.sim.recording import Recording
+from backhoe.sim.reference import plane_axes, stage_loads
+from backhoe.soil.interaction import MIN_RAKE, soil_state
+
+__all__ = ["run_compiled"]
+
+
+def _soil_args(run, j):
+    """The kernel's soil arguments for rollout j, or None without soil."""
+    if run.soil is None:
+        return None
+    m, plant = run.machine, run.plant
+    pts = run.terrain.points
+    density = plant.density
+    return dict(
+        P=kernel_soil.soil_parameters(run.soil_model, run.soil, j, m.bucket,
+                                      m.a[-1] - m.hydraulics.tooth_length, MIN_RAKE),
+        px=np.ascontiguousarray(pts[:, 0]), py=np.ascontiguousarray(pts[:, 1]),
+        capacity=m.bucket.heaped_capacity,
+        density=float(np.ravel(density)[j] if np.ndim(density) else density),
+        unit=plant.unit, dump=run.dump,
+    )  # fmt: skip
+
+
+def run_compiled(run) -> Recording:
+    m, B, N = run.machine, run.B, run.t_grid.size
+    ctrl, plant = run.loop.ctrl, run.plant
+    rec = Recording.empty(B, N, run.n, True)
+    loads = stage_loads(run.ref.traj) if run.loads_active else None
+    if run.soil is not None:  # the numpy soil model once: the same checks and errors
+        soil_state(m, run.q0, run.qd0, run.soil, run.soil_model, run.terrain, np.zeros(B))
+
+    def rollout(j):  # one rollout on the kernel, written into block j of the recording
+        soil_j = _soil_args(run, j)
+        mine = (rec.q[j], rec.qd[j], rec.qdd[j], rec.tau[j], rec.cmd[j], rec.f[j],
+                np.zeros((N, 2)), rec.V[j])  # fmt: skip
+        ran, Qf, *_, FSf, _ = codegen.run_fast(
+            m, run.model, run.ref.traj, run.q0[j], run.qd0[j], run.controller,
+            ctrl.kp[j] if ctrl.kp.ndim == 2 else ctrl.kp,
+            ctrl.kd[j] if ctrl.kd.ndim == 2 else ctrl.kd, run.force_limits, run.end_stops,
+            plant.stop_k, plant.stop_c, plant.lo, plant.hi, loads=loads, soil=soil_j, out=mine,
+        )  # fmt: skip
+        if loads is not None or soil_j is not None:  # the tip force in the base frame
+            rec.F[j] = np.einsum("nij,nj->ni", plane_axes(m, Qf), FSf)
+        return ran
+
+    # rollout 0 first (it compiles the kernel on a first call), then the rest in parallel
+    ran = [rollout(0)]
+    if B > 1:
+        with ThreadPoolExecutor(max_workers=min(B - 1, os.cpu_count() or 1)) as pool:
+            ran += list(pool.map(rollout, range(1, B)))
+    ran = np.array(ran)
+    shortest = int(ran.min())
+    if shortest < N:
+        rec.stop(shortest, f"the state became non-finite at t = {run.t_grid[shortest]:.4f} s")
+        rec.ok[:] = ran >= N
+    return rec

@@ -1,0 +1,208 @@
+"""The result of a simulated run and its named outcomes: did it integrate, track, stay off the
+relief limits and the end-stops? ``success`` is true only when every check that applies holds.
+
+The checks (per rollout):
+
+* ``integration_ok``: the integrator reached the end of the run and every recorded q, qd, qdd,
+  tau, commanded tau, cylinder and tip force and the energy is finite.
+* ``tracking_ok`` (controlled runs; None when passive): max over time and joints of
+  |q_ref - q| <= ``tracking_tolerance`` [rad] (default 1 deg, settable).
+* ``force_limits_ok`` (with ``force_limits=True`` and cylinders; None otherwise): the
+  relief-pressure limits never acted, i.e. at no sample did the controller ask a cylinder force
+  beyond [-pull, push] capacity (``force_limit_share`` per cylinder is the share of samples at
+  which they did; with the limits off, the share of samples beyond capacity is reported).
+* ``end_stops_ok`` (with ``end_stops=True``; None otherwise): no joint went past the
+  stroke-limited range where the end-stop springs act (``end_stop_share`` per joint).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from backhoe.dynamics import api as dyn
+
+__all__ = ["SimulationResult", "Outcomes", "outcomes_of", "verdict"]
+
+CYLINDERS = ("boom", "arm", "bucket")
+
+
+@dataclass(frozen=True)
+class Outcomes:
+    """The checks of one run; per rollout arrays have a leading (B,) axis when batched.
+
+    success, integration_ok: bool or (B,); tracking_ok, force_limits_ok, end_stops_ok: same or
+    None when not checked; tracking_tolerance [rad] or None; tracking_error_max (n,) [rad] per
+    joint; tracking_exceeded_at [s]: first time beyond the tolerance (NaN if never);
+    force_limit_share (3,) (boom, arm, bucket) or None without cylinders; end_stop_share (n,).
+    """
+
+    success: object
+    integration_ok: object
+    tracking_ok: object
+    force_limits_ok: object
+    end_stops_ok: object
+    tracking_tolerance: float | None
+    tracking_error_max: np.ndarray | None
+    tracking_exceeded_at: object
+    force_limit_share: np.ndarray | None
+    end_stop_share: np.ndarray
+    joint_names: tuple = ()
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A simulated run; arrays time-major, (N,) or (N, n) [, B rollouts as a leading axis when
+    batched: (B, N, n)].
+
+    t [s]; q, qd, qdd [rad, rad/s, rad/s^2]; tau: the torque applied by the actuators after the
+    force limits [N m]; tau_command: what the controller asked [N m]; q_ref, qd_ref (None when
+    passive); cylinder_force [N] (None without hydraulics); soil_force (N, 3) [N];
+    payload_volume [m^3]; energy: kinetic plus potential [J]; end_stop_events: (time [s],
+    cylinder name, "min"/"max") from solve_ivp; success: every check of ``outcomes`` holds
+    (all rollouts); message: the integrator's; outcomes: :class:`Outcomes`.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau: np.ndarray
+    tau_command: np.ndarray
+    q_ref: np.ndarray | None
+    qd_ref: np.ndarray | None
+    cylinder_force: np.ndarray | None
+    soil_force: np.ndarray
+    payload_volume: np.ndarray
+    _machine: object = field(repr=False)
+    end_stop_events: list
+    success: bool
+    message: str
+    outcomes: Outcomes | None = None
+
+    @functools.cached_property
+    def energy(self) -> np.ndarray:
+        """Kinetic plus potential energy [J], (N,) or (B, N); computed on first use."""
+        m = self._machine
+        with np.errstate(all="ignore"):
+            if self.q.ndim == 2:
+                return dyn.kinetic_energy(
+                    m, self.q, self.qd, method="lagrange-euler"
+                ) + dyn.potential_energy(m, self.q)
+            return np.stack(
+                [
+                    dyn.kinetic_energy(m, q, v, method="lagrange-euler")
+                    + dyn.potential_energy(m, q)
+                    for q, v in zip(self.q, self.qd, strict=True)
+                ]
+            )
+
+    @property
+    def verdict(self) -> str:
+        """One line: "ok" or "FAILED: " and what went wrong (the first rollout that failed)."""
+        return verdict(self.outcomes)
+
+
+def _first_true(mask, t):
+    """(B,) the first time [s] where mask (B, N) holds, NaN where never."""
+    i = np.argmax(mask, axis=1)
+    return np.where(mask.any(axis=1), t[i] if t.size else np.nan, np.nan)
+
+
+def outcomes_of(rec, run, t, energy) -> Outcomes:
+    """The checks of a recording (rollout-major arrays cut to its N samples)."""
+    N = rec.N
+    with np.errstate(all="ignore"):
+        arrays = [rec.q, rec.qd, rec.qdd, rec.tau, rec.cmd, rec.F] + (
+            [rec.f] if rec.f is not None else []
+        )
+        finite = np.stack([np.isfinite(a[:, :N]).reshape(run.B, -1).all(axis=1) for a in arrays])
+        integration = rec.ok & finite.all(axis=0) & np.isfinite(energy).reshape(run.B, -1).all(1)
+        q = rec.q[:, :N]
+        err_max, exceeded, track = None, np.full(run.B, np.nan), None
+        if run.ref is not None:
+            err = np.abs(run.ref.traj.q[:N] - q)
+            err_max = np.nanmax(err, axis=1) if N else np.zeros((run.B, run.n))
+            bad = ~(err <= run.tracking_tolerance).all(axis=2)
+            exceeded = _first_true(bad, t)
+            track = ~bad.any(axis=1)
+        share_f, force = None, None
+        if rec.f is not None:
+            k = run.n - 3
+            if run.force_limits:
+                cmd, tau = rec.cmd[:, :N, k:], rec.tau[:, :N, k:]
+                acted = np.abs(tau - cmd) > 1e-9 * (np.abs(cmd) + 1.0)
+            else:
+                f = rec.f[:, :N]
+                acted = (f > run.plant.push) | (f < -run.plant.pull)
+            share_f = acted.mean(axis=1) if N else np.zeros((run.B, 3))
+            force = ~acted.any(axis=(1, 2)) if run.force_limits else None
+        past = (q > run.plant.hi) | (q < run.plant.lo)
+        share_s = past.mean(axis=1) if N else np.zeros((run.B, run.n))
+        stops = ~past.any(axis=(1, 2)) if run.end_stops else None
+    success = integration.copy()
+    for check in (track, force, stops):
+        if check is not None:
+            success &= check
+
+    def one(x):
+        return None if x is None else (x[0] if run.single else x)
+
+    return Outcomes(
+        success=bool(success[0]) if run.single else success,
+        integration_ok=bool(integration[0]) if run.single else integration,
+        tracking_ok=None if track is None else (bool(track[0]) if run.single else track),
+        force_limits_ok=None if force is None else (bool(force[0]) if run.single else force),
+        end_stops_ok=None if stops is None else (bool(stops[0]) if run.single else stops),
+        tracking_tolerance=run.tracking_tolerance if run.ref is not None else None,
+        tracking_error_max=one(err_max),
+        tracking_exceeded_at=float(exceeded[0]) if run.single else exceeded,
+        force_limit_share=one(share_f),
+        end_stop_share=one(share_s),
+        joint_names=tuple(run.machine.joint_names),
+    )
+
+
+def _rollout(o: Outcomes, j):
+    """The outcomes of rollout j of a batched Outcomes."""
+    def pick(x):
+        return x if x is None or np.ndim(x) == 0 else x[j]
+
+    return Outcomes(**{k: (pick(v) if k not in ("tracking_tolerance", "joint_names") else v)
+                       for k, v in vars(o).items()})  # fmt: skip
+
+
+def verdict(o: Outcomes | None, message: str = "") -> str:
+    """"ok", or "FAILED: " and what went wrong, in display units (degrees, %)."""
+    if o is None:
+        return "ok"
+    if np.ndim(o.success):
+        bad = np.flatnonzero(~np.asarray(o.success))
+        if not bad.size:
+            return "ok"
+        j = int(bad[0])
+        return (f"FAILED in {bad.size} of {np.size(o.success)} rollouts; rollout {j}: "
+                + verdict(_rollout(o, j), message).removeprefix("FAILED: "))  # fmt: skip
+    if o.success:
+        return "ok"
+    parts = []
+    if not o.integration_ok:
+        parts.append("the integration failed" + (f" ({message})" if message else ""))
+    if o.tracking_ok is False:
+        i = int(np.nanargmax(o.tracking_error_max))
+        parts.append(
+            f"{o.joint_names[i]} left its reference by {np.degrees(o.tracking_error_max[i]):.3g}"
+            f" deg (tolerance {np.degrees(o.tracking_tolerance):.3g} deg), first beyond it at"
+            f" t = {o.tracking_exceeded_at:.3f} s"
+        )
+    if o.force_limits_ok is False:
+        share = o.force_limit_share.max() * 100
+        which = [c for c, s in zip(CYLINDERS, o.force_limit_share, strict=True) if s > 0]
+        parts.append(f"relief limits acted up to {share:.3g} % of the time on {', '.join(which)}")
+    if o.end_stops_ok is False:
+        which = [f"{j} ({s * 100:.3g} %)" for j, s in zip(o.joint_names, o.end_stop_share,
+                                                         strict=True) if s > 0]  # fmt: skip
+        parts.append(f"end-stops hit on {', '.join(which)} of the time")
+    return "FAILED: " + "; ".join(parts)

@@ -1,0 +1,67 @@
+"""The classical Runge-Kutta runner on the numpy path: fixed step, the controller sampled once
+per step and held (``hold=True``, a digital controller at 1/dt) or evaluated at every stage
+against the interpolated reference (``hold=False``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from backhoe.sim.recording import Recording
+
+__all__ = ["run_rk4"]
+
+
+def _stage(run, z_size, hold):
+    plant, loop = run.plant, run.loop
+
+    def deriv(q, qd, payload, z, t, cmd):
+        """(qd, qdd, payload rate, controller-state rate) at a Runge-Kutta stage."""
+        zr = np.zeros((run.B, z_size))
+        if not hold and loop.ctrl is not None:
+            cmd, zr = loop.command(t, None, q, qd, z)
+        tau, _ = plant.actuator(q, cmd)
+        a, _, rate = plant.accel(q, qd, tau, payload, run.load_at(t))
+        return qd, a, rate, zr
+
+    return deriv
+
+
+def run_rk4(run) -> Recording:
+    """Step the run over its time grid; stops at the first non-finite state."""
+    t_grid, B, n = run.t_grid, run.B, run.n
+    plant, loop = run.plant, run.loop
+    N = t_grid.size
+    rec = Recording.empty(B, N, n, run.machine.hydraulics is not None)
+    q, qd, payload = run.q0.copy(), run.qd0.copy(), np.zeros(B)
+    z = np.zeros((B, loop.nz))
+    deriv = _stage(run, loop.nz, run.hold)
+    dump = run.dump
+    dumped = payload.copy()  # the payload as the current dump segment started
+    for i in range(N):
+        t = t_grid[i]
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            rec.stop(i, f"the state became non-finite at t = {t:.4f} s")
+            break
+        cmd, zrate = loop.command(t, i, q, qd, z)
+        tau, f = plant.actuator(q, cmd)
+        qdd, F, rate = plant.accel(q, qd, tau, payload, run.load_at(t))
+        rec.record(i, q, qd, qdd, tau, cmd, F, payload, f)
+        if i == N - 1:
+            break
+        h = t_grid[i + 1] - t
+        x0 = (q, qd, payload, z)
+        k1 = (qd, qdd, rate, zrate)
+        k2 = deriv(*(x + 0.5 * h * d for x, d in zip(x0, k1, strict=True)), t + 0.5 * h, cmd)
+        k3 = deriv(*(x + 0.5 * h * d for x, d in zip(x0, k2, strict=True)), t + 0.5 * h, cmd)
+        k4 = deriv(*(x + h * d for x, d in zip(x0, k3, strict=True)), t + h, cmd)
+        q, qd, payload, z = (
+            x + h / 6 * (d1 + 2 * d2 + 2 * d3 + d4)
+            for x, d1, d2, d3, d4 in zip(x0, k1, k2, k3, k4, strict=True)
+        )
+        if run.soil is not None:
+            payload = np.minimum(payload, run.machine.bucket.heaped_capacity)
+            if dump is not None and np.isfinite(dump[i + 1]):  # a dump empties it linearly
+                if i == 0 or not np.isfinite(dump[i]):  # the dump starts at sample i
+                    dumped = x0[2].copy()
+                payload = dumped * dump[i + 1]
+    return rec
