@@ -5,8 +5,11 @@ Wired into :func:`backhoe.cli.main.build_parser` with ``add_parsers(sub)``. Pars
 initial state) and are converted at once. Bad input raises :class:`~backhoe.errors.InputError`
 (one line; ``backhoe.cli.main`` prints it and exits with status 2).
 
-Exit status: 0 on success, 1 when the simulation reports a numerical failure (its ``success``
-is false; the JSON or summary is still printed), 2 on bad input.
+Exit status: 0 when the run succeeded (``result.success``: integrated, tracked within
+``--tracking-tolerance``, off the relief limits and the end-stops); 1 when the integration
+failed (non-finite state, solver failure, blow-up); 3 when it integrated but another check
+failed; 2 on bad input. The JSON or summary is printed in every case but 2, and leads with the
+verdict.
 """
 
 from __future__ import annotations
@@ -23,7 +26,13 @@ from backhoe.control import CONTROLLERS
 from backhoe.errors import InputError
 from backhoe.machines import load_machine
 from backhoe.report import simulation as simreport
-from backhoe.sim.simulate import INTEGRATORS, simulate
+from backhoe.sim.setup import (
+    MAX_GAINS_BYTES,
+    MAX_NUMPY_STEPS,
+    MAX_SAMPLES,
+    cycle_duration_bound,
+)
+from backhoe.sim.simulate import INTEGRATORS, TRACKING_TOLERANCE, simulate
 
 __all__ = ["add_parsers", "cmd_simulate"]
 
@@ -92,7 +101,14 @@ def add_parsers(sub) -> None:
         metavar="STD",
         help="measurement noise std on q [rad] and qd [rad/s] seen by the controller",
     )
-    s.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
+    s.add_argument("--seed", type=int, default=0, help="seed of the noise, >= 0 (default 0)")
+    s.add_argument(
+        "--tracking-tolerance",
+        type=float,
+        default=math.degrees(TRACKING_TOLERANCE),
+        metavar="DEG",
+        help="largest |q_ref - q| [deg] a successful run may show (default 1)",
+    )
     s.add_argument("--no-force-limits", action="store_true", help="no relief-pressure force limits")
     s.add_argument("--no-end-stops", action="store_true", help="no stroke end-stops")
     s.add_argument(
@@ -120,9 +136,17 @@ def _gains_file(path) -> dict:
 
     p = Path(path)
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        if not p.is_file():
+            raise InputError(f"`--gains` {str(p)!r} is not a regular file (a TOML file of gains)")
+        with p.open("rb") as fh:
+            raw = fh.read(MAX_GAINS_BYTES + 1)
+        if len(raw) > MAX_GAINS_BYTES:
+            raise InputError(f"`--gains` file {str(p)!r} is over {MAX_GAINS_BYTES} bytes")
+        data = tomllib.loads(raw.decode("utf-8"))
     except OSError as err:
         raise InputError(f"`--gains` file {str(p)!r} cannot be read ({err.strerror})") from None
+    except UnicodeDecodeError:
+        raise InputError(f"`--gains` file {str(p)!r} is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as err:
         raise InputError(f"`--gains` file {str(p)!r} is not valid TOML ({err})") from None
     unknown = sorted(set(data) - set(_GAIN_KEYS))
@@ -196,6 +220,9 @@ def cmd_simulate(args) -> int:
     _finite("duration", args.duration, positive=True)
     _finite("mass-error", args.mass_error)
     _finite("noise", args.noise)
+    _finite("tracking-tolerance", args.tracking_tolerance, positive=True)
+    if args.seed < 0:
+        raise InputError(f"`--seed` must be >= 0; got {args.seed}")
     if args.noise < 0:
         raise InputError(f"`--noise` must be >= 0 (a standard deviation); got {args.noise}")
     if args.terrain and not args.soil:
@@ -238,6 +265,7 @@ def cmd_simulate(args) -> int:
         if args.duration is not None:
             raise InputError("`--duration` is for passive runs; a cycle sets its own duration")
         controller = args.controller or "computed-torque"
+    _sample_count(machine, args)
     gains = None if controller is None else _gains(args, controller, machine)
     model = _heavier_bucket(machine, args.mass_error) if args.mass_error else None
 
@@ -260,6 +288,7 @@ def cmd_simulate(args) -> int:
         force_limits=not args.no_force_limits,
         end_stops=not args.no_end_stops,
         cycle_loads=not args.no_cycle_loads,
+        tracking_tolerance=math.radians(args.tracking_tolerance),
     )
     cycle_name = args.cycle if controller else None
     files = []
@@ -273,13 +302,33 @@ def cmd_simulate(args) -> int:
                 result, machine, out, progress=bar, cycle_name=cycle_name, controller=controller
             )
     if args.json:
-        print(json.dumps(simreport.sim_json(result, machine, cycle_name, controller)))
+        doc = simreport.sim_json(result, machine, cycle_name, controller)
+        print(json.dumps(doc, allow_nan=False))
     else:
         what = f"cycle '{cycle_name}' under {controller}" if controller else "passive"
+        verdict, rest = simreport.sim_summary(result, machine).split("\n", 1)
+        print(verdict)  # what went wrong comes first
         print(f"{what}, integrator {args.integrator}, dt {args.dt:g} s")
-        print(simreport.sim_summary(result, machine))
+        print(rest)
         if files:
             print(f"\nReport written to {Path(args.out).resolve()}/:")
             for f in files:
                 print(f"  {Path(f).name}")
-    return 0 if result.success else 1
+    if result.success:
+        return 0
+    return 3 if np.all(result.outcomes.integration_ok) else 1
+
+
+def _sample_count(machine, args) -> None:
+    """Refuse a run whose output would exceed MAX_SAMPLES, naming the flags to change."""
+    if args.passive:
+        T, what, limit = args.duration, f"`--duration` {args.duration:g} s", MAX_NUMPY_STEPS
+    else:
+        T, what = cycle_duration_bound(machine, args.cycle), f"cycle {args.cycle!r}"
+        limit = MAX_SAMPLES
+    if T / args.dt > limit:
+        raise InputError(
+            f"{what} at `--dt` {args.dt:g} s asks for {T / args.dt:.3g} samples; the limit is "
+            f"{limit:.3g}: raise `--dt`"
+            + (" or shorten `--duration`" if args.passive else " or shorten the cycle")
+        )

@@ -43,6 +43,7 @@ _UNITS = {
     "energy": "J (kinetic plus potential)",
     "end_stop_events": "t in s",
     "tracking_error_max": "rad (max |q_ref - q| per joint)",
+    "outcomes": "tracking_tolerance, tracking_error_max rad; tracking_exceeded_at s; shares 0-1",
 }
 
 
@@ -84,6 +85,18 @@ def _single(result, what: str) -> None:
         )
 
 
+def outcomes_json(o) -> dict | None:
+    """The outcomes of a run as plain JSON values (None for NaN: never exceeded)."""
+    if o is None:
+        return None
+    keys = ("success", "integration_ok", "tracking_ok", "force_limits_ok", "end_stops_ok")
+    out = {k: None if getattr(o, k) is None else np.asarray(getattr(o, k)).tolist() for k in keys}
+    for k in ("tracking_tolerance", "tracking_error_max", "tracking_exceeded_at",
+              "force_limit_share", "end_stop_share"):  # fmt: skip
+        out[k] = _opt(getattr(o, k))
+    return out
+
+
 def sim_json(result, machine, cycle_name, controller) -> dict:
     """The JSON-able dict of a :class:`~backhoe.simulate.SimulationResult`
     (``backhoe simulate --json``).
@@ -91,11 +104,18 @@ def sim_json(result, machine, cycle_name, controller) -> dict:
     Keys: the time series ``t``, ``q``, ``qd``, ``qdd``, ``q_ref`` and ``qd_ref`` (null when
     passive), ``tau``, ``tau_command``, ``cylinder_force`` (null without hydraulics),
     ``soil_force``, ``payload_volume``, ``energy``; ``end_stop_events`` as a list of
-    ``{"t", "cylinder", "end"}``; ``success``, ``message``; ``tracking_error_max`` per joint
+    ``{"t", "cylinder", "end"}``; ``success``, ``message``; first of all ``success``,
+    ``verdict`` ("ok" or "FAILED: ..." naming what went wrong) and ``outcomes`` (each check of
+    backhoe.sim.result: ``integration_ok``, ``tracking_ok``, ``force_limits_ok``,
+    ``end_stops_ok``, null when not checked; ``tracking_tolerance`` [rad],
+    ``tracking_error_max`` [rad], ``tracking_exceeded_at`` [s], ``force_limit_share`` per
+    cylinder and ``end_stop_share`` per joint, shares of the samples in [0, 1]); ``tracking_error_max`` per joint
     [rad] (null when passive); ``machine``, ``joint_names``, ``cycle``, ``controller`` (null when
     passive) and ``units``. Time-major lists of plain floats (a leading rollout axis if batched).
     """
-    out = {k: _opt(getattr(result, k)) for k in _FIELDS}
+    out = {"success": bool(result.success), "verdict": result.verdict}
+    out["outcomes"] = outcomes_json(result.outcomes)
+    out.update({k: _opt(getattr(result, k)) for k in _FIELDS})
     out["end_stop_events"] = [
         {"t": float(t), "cylinder": str(c), "end": str(e)} for t, c, e in result.end_stop_events
     ]
@@ -168,10 +188,11 @@ def sim_summary(result, machine) -> str:
     t = result.t
     passive = result.q_ref is None
     lines = [
+        result.verdict,
         f"{'passive run' if passive else 'closed-loop run'} of machine '{machine.name}': "
         f"{t[-1] - t[0]:.3f} s, {t.size} samples"
         + (f" (step {t[1] - t[0]:.4g} s)" if t.size > 1 else ""),
-        f"success: {'yes' if result.success else 'NO'} ({result.message})",
+        f"success: {'yes' if result.success else 'NO'} (integrator: {result.message})",
     ]
     finite = np.all(np.isfinite(result.q), axis=1)
     if not passive:

@@ -167,6 +167,7 @@ def outcomes_of(rec, run, t, energy) -> Outcomes:
 
 def _rollout(o: Outcomes, j):
     """The outcomes of rollout j of a batched Outcomes."""
+
     def pick(x):
         return x if x is None or np.ndim(x) == 0 else x[j]
 
@@ -175,7 +176,7 @@ def _rollout(o: Outcomes, j):
 
 
 def verdict(o: Outcomes | None, message: str = "") -> str:
-    """"ok", or "FAILED: " and what went wrong, in display units (degrees, %)."""
+    """The verdict: ok, or FAILED: and what went wrong, in display units (degrees, %)."""
     if o is None:
         return "ok"
     if np.ndim(o.success):

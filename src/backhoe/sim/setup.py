@@ -31,11 +31,12 @@ from backhoe.soil import load_soil, stack_soils
 from backhoe.soil.interaction import Terrain, parse_terrain
 
 __all__ = ["Run", "prepare", "INTEGRATORS", "MAX_SAMPLES", "MAX_NUMPY_STEPS",
-           "TRACKING_TOLERANCE", "cycle_duration_bound", "real"]  # fmt: skip
+           "TRACKING_TOLERANCE", "MAX_GAINS_BYTES", "cycle_duration_bound", "real"]  # fmt: skip
 
 INTEGRATORS = ("rk4", "solve_ivp")
 MAX_SAMPLES = 2_000_000
 MAX_NUMPY_STEPS = 100_000
+MAX_GAINS_BYTES = 1_000_000  # a gains file is a few lines of TOML
 TRACKING_TOLERANCE = math.radians(1.0)  # rad: default bound on max |q_ref - q|
 
 
