@@ -31,6 +31,7 @@ import pytest
 import reference_models as rm
 
 import backhoe
+from backhoe.control import CT_OMEGA
 from backhoe.cycles.spec import cycle_from_dict, load_cycle
 from backhoe.hydraulics.geometry import cylinder_kinematics
 from backhoe.sim.simulate import end_stop_stiffness
@@ -209,7 +210,10 @@ def _engine_run(name):
         force_limits=False,
         end_stops=False,
     )
-    assert r.success
+    assert r.outcomes.integration_ok, r.message
+    # reference: the start is 0.02 rad (1.15 deg) off the reference, beyond the 1 deg default
+    assert r.outcomes.tracking_ok is False and r.outcomes.tracking_exceeded_at == 0.0
+    assert not r.success and r.verdict.startswith("FAILED:")
     assert np.all(m.friction_viscous == 0) and np.all(m.friction_coulomb == 0)
     return m, r, q0, qd0
 
@@ -290,7 +294,11 @@ def test_end_stop_holds_boom_at_stroke_end(mini, integrator):
     r = backhoe.simulate(
         mini, _hold_cycle(mini, q0, 0.3), _boom_push(mini, q0), dt=1e-3, integrator=integrator
     )
-    assert r.success, r.message
+    assert r.outcomes.integration_ok, r.message
+    # pushed at relief onto its stop: both checks fail, on the boom only
+    assert r.outcomes.force_limits_ok is False and r.outcomes.end_stops_ok is False
+    assert r.outcomes.force_limit_share[0] == 1.0 and r.outcomes.end_stop_share[0] > 0.5
+    assert not r.success
     f = boom.push_capacity
     np.testing.assert_allclose(r.cylinder_force[:, 0], f, rtol=1e-12)  # at relief all along
     s = cylinder_kinematics(mini, r.q)[0][:, 0]
@@ -321,7 +329,8 @@ def test_end_stop_holds_impact_from_mid_stroke(mini):
     # an impact at relief pressure from mid-stroke: the boom must not leave its stroke-limited
     # range by more than a few degrees (impact energy ~20 kJ into the stop spring of
     # end_stop_stiffness), and the cylinder goes past its stroke by less than 1 cm
-    assert r.success, r.message
+    assert r.outcomes.integration_ok, r.message
+    assert r.outcomes.end_stops_ok is False and "end-stops hit on boom" in r.verdict
     assert r.q[:, 0].max() < lim[0, 1] + np.radians(4.0)
     assert boom.length_max < cylinder_kinematics(mini, r.q)[0][:, 0].max() < boom.length_max + 0.01
 
@@ -364,12 +373,13 @@ def test_force_limits(name, duration, request):
     q0 = _pose(m, 0.5)
     cyc = _hold_cycle(m, q0, duration)
     r = backhoe.simulate(m, cyc, _huge(m.n, k), dt=2e-3)
-    assert r.success
+    assert r.outcomes.integration_ok and r.outcomes.force_limits_ok is False
     f = r.cylinder_force
     # reference: Cylinder.push_capacity / pull_capacity at relief pressure
     assert np.all(f <= push * (1 + 1e-12)) and np.all(f >= -pull * (1 + 1e-12))
     on_limit = np.isclose(f, push, rtol=1e-12) | np.isclose(f, -pull, rtol=1e-12)
     assert np.all(on_limit.mean(axis=0) > 0.9)  # saturated nearly all the time, both ways
+    assert np.all(r.outcomes.force_limit_share >= on_limit.mean(axis=0))
     assert np.all(f.max(axis=0) == pytest.approx(push)) and np.all(
         f.min(axis=0) == pytest.approx(-pull)
     )
@@ -441,10 +451,13 @@ def test_coulomb_friction_dissipates(mini):
 # --------------------------------------------------------------------------------------------
 
 
+_CT10 = {"kp": 100.0, "kd": 20.0}  # computed torque at 10 rad/s, the numbers measured below
+
+
 @functools.lru_cache(maxsize=1)
 def _ct_exact_3s():
     m = backhoe.load_machine("mini-backhoe")
-    r = backhoe.simulate(m, _short_paper_dig(3.0), "computed-torque", dt=5e-3)
+    r = backhoe.simulate(m, _short_paper_dig(3.0), "computed-torque", dt=5e-3, gains=_CT10)
     return float(np.abs(r.q - r.q_ref).max())
 
 
@@ -457,7 +470,7 @@ def _ct_exact_3s():
 )
 def test_pd_gravity_and_cylinder_pid_track(mini, controller, bound):
     r = backhoe.simulate(mini, _short_paper_dig(3.0), controller, dt=5e-3, integrator="rk4")
-    assert r.success and r.t[-1] == pytest.approx(3.0)
+    assert r.outcomes.integration_ok and r.t[-1] == pytest.approx(3.0)
     err = np.abs(r.q - r.q_ref).max()
     # reference: the reference motion itself (no exact-tracking law); bound measured x 2
     assert err < bound, err
@@ -469,7 +482,8 @@ def test_pd_gravity_and_cylinder_pid_track(mini, controller, bound):
 
 def test_computed_torque_model_mismatch(mini):
     heavy = dataclasses.replace(mini, mass=mini.mass + np.array([0.0, 0.0, 20.0]))
-    r = backhoe.simulate(mini, _short_paper_dig(3.0), "computed-torque", dt=5e-3, model=heavy)
+    r = backhoe.simulate(mini, _short_paper_dig(3.0), "computed-torque", dt=5e-3, model=heavy,
+                         gains=_CT10)  # fmt: skip
     err = np.abs(r.q - r.q_ref).max()
     exact = _ct_exact_3s()
     # reference: the exact-model run (e'' + kd e' + kp e = 0, measured 3.0e-4 rad, the ZOH
@@ -585,7 +599,7 @@ def test_compiled_kernel_equals_numpy_path(mini, controller):
         kw = dict(dt=1e-2, cycle_loads=False, model=model, controller=controller)
         a = backhoe.simulate(mini, "paper-dig", fast=False, **kw)
         b = backhoe.simulate(mini, "paper-dig", fast=True, **kw)
-        assert a.success and b.success
+        assert a.outcomes.integration_ok and a.verdict == b.verdict
         np.testing.assert_allclose(b.q, a.q, atol=1e-12)
         np.testing.assert_allclose(b.tau, a.tau, rtol=1e-10, atol=1e-7)
         np.testing.assert_allclose(b.cylinder_force, a.cylinder_force, rtol=1e-10, atol=1e-6)
@@ -620,7 +634,8 @@ def test_compiled_kernel_equals_numpy_path_when_limits_and_stops_act(mini):
     kw = dict(dt=1e-2, cycle_loads=False, q0=q0, gains={"kp": [400.0] * 3, "kd": [40.0] * 3})
     a = backhoe.simulate(mini, "paper-dig", fast=False, **kw)
     b = backhoe.simulate(mini, "paper-dig", fast=True, **kw)
-    assert a.success and b.success
+    assert a.outcomes.integration_ok and a.verdict == b.verdict
+    assert a.outcomes.force_limits_ok is False and a.outcomes.end_stops_ok is False
     assert (np.abs(a.tau - a.tau_command) > 1.0).any(axis=1).sum() > 10  # limited steps
     assert ((a.q > hi) | (a.q < lo)).any(axis=1).sum() > 10  # steps past a stroke end
     np.testing.assert_allclose(b.q, a.q, atol=1e-12)
@@ -635,7 +650,7 @@ def test_compiled_kernel_equals_numpy_path_with_swing(swing):
     a = backhoe.simulate(swing, "work-cycle-swing", fast=False, **kw)
     b = backhoe.simulate(swing, "work-cycle-swing", fast=True, **kw)
     assert np.ptp(np.diff(a.t)) > 1e-6  # the grid is not uniform
-    assert a.success and b.success
+    assert a.outcomes.integration_ok and a.verdict == b.verdict
     np.testing.assert_allclose(b.q, a.q, atol=1e-12)
     np.testing.assert_allclose(b.cylinder_force, a.cylinder_force, rtol=1e-10, atol=1e-6)
 
@@ -649,7 +664,7 @@ def test_continuous_cylinder_pid_integral_is_a_state(mini):
     kw = dict(gains={"kp": 2e6, "kd": 2e5, "ki": 2e7}, dt=1e-3, cycle_loads=False)
     rk = backhoe.simulate(mini, cyc, "cylinder-pid", hold=False, **kw)
     iv = backhoe.simulate(mini, cyc, "cylinder-pid", integrator="solve_ivp", **kw)
-    assert rk.success and iv.success
+    assert rk.outcomes.integration_ok and iv.outcomes.integration_ok
     err = np.abs(rk.q - iv.q).max()
     track = np.abs(iv.q - iv.q_ref).max()
     assert err < 1e-3 * track, (err, track)
@@ -714,7 +729,7 @@ def test_compiled_kernel_equals_numpy_path_with_soil(mini, soil_model):
     kw = dict(dt=1e-2, soil=soil, soil_model=soil_model, terrain="flat:-0.6")
     a = backhoe.simulate(mini, "work-cycle", fast=False, **kw)
     b = backhoe.simulate(mini, "work-cycle", fast=True, **kw)
-    assert a.success and b.success
+    assert a.outcomes.integration_ok and b.outcomes.integration_ok
     assert a.payload_volume.max() > 0.01 and np.abs(a.soil_force).max() > 1e3  # it digs
     # ... and the dump segment empties the bucket, linearly to zero at its end
     ref = backhoe.sample_cycle(mini, "work-cycle", dt=1e-2)
@@ -782,3 +797,50 @@ def test_cycle_starting_with_a_dump_segment(mini):
     if backhoe.sim.kernel.codegen.available():
         f = backhoe.simulate(mini, cyc, fast=True, **kw)
         np.testing.assert_allclose(f.q, r.q, atol=1e-12)
+
+
+# --------------------------------------------------------------------------------------------
+# default computed-torque gains and the outcomes
+# --------------------------------------------------------------------------------------------
+
+
+def test_default_gains_track_work_cycle_and_the_error_is_the_load(mini):
+    """work-cycle with its constant tip loads, which the controller's model leaves out: the
+    error dynamics e'' + kd e' + kp e = -M^-1 tau_load settle to e = -M^-1 tau_load / kp
+    (reference: the final-value theorem on that linear system) mid-drag, where the load and the
+    pose change slowly; the default bandwidth keeps it within the 1 deg default tolerance."""
+    r = backhoe.simulate(mini, "work-cycle", dt=1e-3)
+    assert r.success, r.verdict
+    wn = CT_OMEGA
+    assert r.outcomes.tracking_error_max.max() < np.radians(1.0)  # measured 0.745 deg (bucket)
+    ref = backhoe.sample_cycle(mini, "work-cycle", dt=1e-3)
+    i = int(np.flatnonzero(ref.segment == 1)[len(np.flatnonzero(ref.segment == 1)) // 2])
+    tau = backhoe.load_torque(mini, r.q[i], ref.loads[1])  # the torque holding the load
+    predicted = np.linalg.solve(backhoe.mass_matrix(mini, r.q[i]), tau) / wn**2
+    # the load pushes the error its way; measured agreement to ~1 % mid-drag
+    np.testing.assert_allclose(r.q_ref[i] - r.q[i], predicted, rtol=0.05, atol=2e-5)
+
+
+def test_success_means_the_run_did_what_was_asked(mini):
+    """paper-dig with its 7626 N load: the relief limits cannot hold it (docs/simulation.md), so
+    the run integrates but fails tracking and the force limits; the verdict says so."""
+    r = backhoe.simulate(mini, "paper-dig", dt=1e-2)
+    o = r.outcomes
+    assert o.integration_ok and not r.success
+    assert o.tracking_ok is False and o.force_limits_ok is False
+    assert r.verdict.startswith("FAILED:") and "relief limits acted" in r.verdict
+    assert o.force_limit_share[1] > 0.3 and o.force_limit_share[2] > 0.3  # arm, bucket
+    # a looser tolerance alone does not make it a success (the limits still act)
+    loose = backhoe.simulate(mini, "paper-dig", dt=1e-2, tracking_tolerance=10.0)
+    assert loose.outcomes.tracking_ok and not loose.success
+
+
+def test_batched_outcomes_are_per_rollout(mini):
+    q0 = backhoe.sample_cycle(mini, "paper-dig", dt=5e-2).q[0]
+    q0s = np.stack([q0, q0 + [0.1, 0.0, 0.0]])  # the second starts 5.7 deg off its reference
+    r = backhoe.simulate(mini, "paper-dig", dt=5e-2, q0=q0s, cycle_loads=False, fast=False)
+    assert r.outcomes.tracking_ok.tolist() == [True, False]
+    assert r.outcomes.tracking_exceeded_at[1] == 0.0 and np.isnan(
+        r.outcomes.tracking_exceeded_at[0]
+    )
+    assert r.success is False and r.verdict.startswith("FAILED in 1 of 2 rollouts; rollout 1")

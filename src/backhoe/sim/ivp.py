@@ -17,7 +17,7 @@ from backhoe.sim.recording import Recording
 __all__ = ["run_ivp", "BLOW_UP", "MAX_RHS_PER_SAMPLE"]
 
 BLOW_UP = 1e6  # rad and rad/s: far beyond any joint range or rate of the machine
-MAX_RHS_PER_SAMPLE = 2000
+MAX_RHS_PER_SAMPLE = 100  # measured < 1 per sample on the tests' runs
 
 
 class _Abort(Exception):
@@ -47,7 +47,7 @@ def run_ivp(run) -> Recording:
     B, n, t_grid = run.B, run.n, run.t_grid
     plant, loop = run.plant, run.loop
     nz = loop.nz
-    budget = [MAX_RHS_PER_SAMPLE * t_grid.size + 100_000]
+    budget = [MAX_RHS_PER_SAMPLE * t_grid.size + 10_000]
 
     def unpack(y):
         Y = y.reshape(B, 2 * n + 1 + nz)

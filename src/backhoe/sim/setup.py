@@ -5,6 +5,8 @@ Limits on the size of a run (checked before anything is sampled or allocated):
 
 * ``MAX_SAMPLES``: output samples times rollouts, and samples of the finer reference a
   continuous controller follows (``oversample`` per output step); about 0.4 GB of outputs.
+* ``MAX_ANGLE``, ``MAX_RATE``: |q0| and |qd0| beyond 1e3 rad and rad/s are refused as units
+  errors (such a start only blows up).
 * ``MAX_NUMPY_STEPS``: steps per rollout on the numpy path (about 2 ms each, so a few minutes);
   the compiled kernel takes up to ``MAX_SAMPLES``.
 """
@@ -36,6 +38,8 @@ __all__ = ["Run", "prepare", "INTEGRATORS", "MAX_SAMPLES", "MAX_NUMPY_STEPS",
 INTEGRATORS = ("rk4", "solve_ivp")
 MAX_SAMPLES = 2_000_000
 MAX_NUMPY_STEPS = 100_000
+MAX_ANGLE = 1e3  # rad: |q0| beyond it is a units error
+MAX_RATE = 1e3  # rad/s: |qd0| beyond it is a units error (hydraulic joints turn at ~1 rad/s)
 MAX_GAINS_BYTES = 1_000_000  # a gains file is a few lines of TOML
 TRACKING_TOLERANCE = math.radians(1.0)  # rad: default bound on max |q_ref - q|
 
@@ -148,13 +152,21 @@ def _soils(soil):
     return (load_soil(soil) if isinstance(soil, str) else soil), None
 
 
-def _state(name, value):
+def _state(name, value, bound, unit):
+    """The initial state checked for what as_batch lets through: complex numbers, an empty
+    batch, magnitudes beyond `bound` [unit] (a units error, and a run that only blows up)."""
     if value is None:
         return None
-    if np.iscomplexobj(np.asarray(value)) if not isinstance(value, str) else False:
-        raise InputError(f"`{name}` must be real [rad or rad/s]; got complex values")
+    if not isinstance(value, str) and np.iscomplexobj(np.asarray(value)):
+        raise InputError(f"`{name}` must be real [{unit}]; got complex values")
     if np.ndim(value) == 2 and np.shape(value)[0] == 0:
         raise InputError(f"`{name}` is an empty batch (shape {np.shape(value)}); give >= 1 row")
+    try:
+        big = np.abs(np.asarray(value, dtype=float)) > bound
+    except (TypeError, ValueError):
+        return value  # as_batch names the problem
+    if np.any(big):
+        raise InputError(f"`{name}` must be within +-{bound:g} {unit}; got {value!r}")
     return value
 
 
@@ -267,7 +279,9 @@ def prepare(machine, cycle, controller, soil, dt, integrator, *, gains, model, n
         q0 = ref.traj.q[0]
     if qd0 is None:
         qd0 = np.zeros(n) if ref is None else ref.traj.qd[0]
-    b, single, _ = joint_batches(machine, q0=_state("q0", q0), qd0=_state("qd0", qd0))
+    b, single, _ = joint_batches(
+        machine, q0=_state("q0", q0, MAX_ANGLE, "rad"), qd0=_state("qd0", qd0, MAX_RATE, "rad/s")
+    )
     soil_obj, soil_batch = _soils(soil)
     terrain_obj = None
     if soil is not None:
