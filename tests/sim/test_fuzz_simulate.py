@@ -22,6 +22,7 @@ import backhoe
 from backhoe.cli.main import main
 from backhoe.cycles.spec import cycle_from_dict
 from backhoe.report.simulation import sim_json
+from backhoe.sim import ivp
 
 FUZZ = settings(max_examples=12, deadline=None, suppress_health_check=list(HealthCheck))
 _Q0 = np.radians([30.0, 250.0, 300.0])
@@ -110,15 +111,31 @@ def test_fuzz_out_of_range_numbers(mini, name, value):
         backhoe.simulate(mini, "paper-dig", dt=0.05, **{name: value})
 
 
-@pytest.mark.parametrize("integrator", ["rk4", "solve_ivp"])
-def test_unstable_gains_blow_up_as_a_failure(mini, integrator):
-    """Gains far beyond what the step holds (kd dt = 2e4): the run must end as an integration
-    failure with finite, NaN-free JSON, not hang or warn."""
+def test_unstable_gains_blow_up_as_a_failure(mini):
+    """Gains far beyond what the step holds (kd dt = 2e4) from a start 0.01 rad off: the run must
+    end as an integration failure with NaN-free JSON, not warn."""
+    q0 = backhoe.joint_limits(mini).mean(axis=1) + 0.01
     r = _clean_error_or_result(
-        lambda: backhoe.simulate(mini, _hold(mini), dt=1e-2, integrator=integrator,
-                                 gains={"kp": 1e12, "kd": 2e6}, rtol=1e-6, atol=1e-8)
+        lambda: backhoe.simulate(mini, _hold(mini), dt=1e-2, q0=q0, fast=False,
+                                 gains={"kp": 1e12, "kd": 2e6})
     )  # fmt: skip
     assert r is not None and not r.success and not r.outcomes.integration_ok, r.message
+    assert "non-finite" in r.message and r.verdict.startswith("FAILED: the integration failed")
+    _json_ok(r, mini)
+
+
+def test_solve_ivp_gives_up_on_a_stiff_run(mini, monkeypatch):
+    """solve_ivp on gains that make the loop stiff (kp = 1e12 1/s^2) takes ever more steps; past
+    its budget of right-hand sides (made small here) it ends as a failure instead of running on."""
+    monkeypatch.setattr(ivp, "RHS_BUDGET_BASE", 200)
+    monkeypatch.setattr(ivp, "MAX_RHS_PER_SAMPLE", 10)
+    q0 = backhoe.joint_limits(mini).mean(axis=1) + 0.01
+    r = _clean_error_or_result(
+        lambda: backhoe.simulate(mini, _hold(mini), dt=1e-2, q0=q0, integrator="solve_ivp",
+                                 gains={"kp": 1e12, "kd": 2e6})
+    )  # fmt: skip
+    assert not r.outcomes.integration_ok and "too many steps" in r.message, r.message
+    assert r.t.size == 1  # only the start was recorded
     _json_ok(r, mini)
 
 
@@ -179,12 +196,19 @@ def test_cli_gains_binary_and_huge(capsys, tmp_path):
         assert code == 2 and err.startswith("backhoe: error: `--gains`"), err
 
 
-def test_cli_passive_blow_up_is_not_success(capsys):
-    code = main(["simulate", "--machine", "mini-backhoe", "--passive", "--duration", "0.05",
-                 "--q0", "0.5", "4.4", "5.2", "--qd0", "1e200", "-1e200", "1e200",
-                 "--no-end-stops", "--json"])  # fmt: skip
+def test_cli_blow_up_is_exit_1_with_clean_json(capsys):
+    code = main(["simulate", "--machine", "mini-backhoe", "--cycle", "paper-dig", "--dt", "0.05",
+                 "--kd", "1e6", "--no-cycle-loads", "--json"])  # fmt: skip
     out = capsys.readouterr()
     assert code == 1, out.err
     assert out.err == ""
-    d = json.loads(out.out)
+    d = json.loads(out.out)  # the CLI dumps with allow_nan=False
     assert d["success"] is False and d["outcomes"]["integration_ok"] is False
+    assert d["verdict"].startswith("FAILED: the integration failed")
+
+
+def test_cli_huge_rate_is_exit_2(capsys):
+    code = main(["simulate", "--machine", "mini-backhoe", "--passive", "--duration", "0.05",
+                 "--q0", "0.5", "4.4", "5.2", "--qd0", "1e200", "0", "0"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "`qd0` must be within" in err and err.count("\n") == 1, err

@@ -14,10 +14,11 @@ from scipy.integrate import solve_ivp
 from backhoe.hydraulics.geometry import cylinder_kinematics
 from backhoe.sim.recording import Recording
 
-__all__ = ["run_ivp", "BLOW_UP", "MAX_RHS_PER_SAMPLE"]
+__all__ = ["run_ivp", "BLOW_UP", "MAX_RHS_PER_SAMPLE", "RHS_BUDGET_BASE"]
 
 BLOW_UP = 1e6  # rad and rad/s: far beyond any joint range or rate of the machine
 MAX_RHS_PER_SAMPLE = 100  # measured < 1 per sample on the tests' runs
+RHS_BUDGET_BASE = 10_000
 
 
 class _Abort(Exception):
@@ -47,7 +48,7 @@ def run_ivp(run) -> Recording:
     B, n, t_grid = run.B, run.n, run.t_grid
     plant, loop = run.plant, run.loop
     nz = loop.nz
-    budget = [MAX_RHS_PER_SAMPLE * t_grid.size + 10_000]
+    budget = [MAX_RHS_PER_SAMPLE * t_grid.size + RHS_BUDGET_BASE]
 
     def unpack(y):
         Y = y.reshape(B, 2 * n + 1 + nz)

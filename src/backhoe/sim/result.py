@@ -102,7 +102,7 @@ class SimulationResult:
     @property
     def verdict(self) -> str:
         """One line: "ok" or "FAILED: " and what went wrong (the first rollout that failed)."""
-        return verdict(self.outcomes)
+        return verdict(self.outcomes, self.message)
 
 
 def _first_true(mask, t):
@@ -190,7 +190,9 @@ def verdict(o: Outcomes | None, message: str = "") -> str:
         return "ok"
     parts = []
     if not o.integration_ok:
-        parts.append("the integration failed" + (f" ({message})" if message else ""))
+        reached = not message or message == "ok" or message.startswith("The solver successfully")
+        why = "some outputs are not finite" if reached else message
+        parts.append(f"the integration failed ({why})")
     if o.tracking_ok is False:
         i = int(np.nanargmax(o.tracking_error_max))
         parts.append(
