@@ -173,16 +173,16 @@ def _mid_range_inertia(key, machine):
 # kd = 2 wn (critical damping) at CT_OMEGA = 50 rad/s, so that a steady disturbance leaves
 # e = M^-1 d / wn^2: 1/25 of what the former 10 rad/s left. A digital loop at 1/dt holds it
 # only for wn dt well below 1 (held-torque PD on a double integrator is unstable at wn dt = 1),
-# so wn is lowered to DIGITAL_OMEGA_DT / dt for steps above 4 ms. PD-gravity keeps 10 rad/s on
+# so wn is lowered to DIGITAL_OMEGA_DT / dt for steps above 10 ms. PD-gravity keeps 10 rad/s on
 # the mid-range inertia (its loop frequency varies with the pose's inertia).
 CT_OMEGA = 50.0  # rad/s
-DIGITAL_OMEGA_DT = 0.2  # largest wn dt of the default computed-torque gains
+DIGITAL_OMEGA_DT = 0.5  # largest wn dt of the default computed-torque gains
 _OMEGA = 10.0  # rad/s: the PD-gravity defaults
 
 
 def computed_torque_bandwidth(dt: float | None = None) -> float:
     """The default computed-torque natural frequency [rad/s]: CT_OMEGA, lowered to
-    DIGITAL_OMEGA_DT / dt for a digital controller at a step dt [s] above 4 ms."""
+    DIGITAL_OMEGA_DT / dt for a digital controller at a step dt [s] above 10 ms."""
     return CT_OMEGA if dt is None else min(CT_OMEGA, DIGITAL_OMEGA_DT / dt)
 
 

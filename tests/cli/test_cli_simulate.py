@@ -30,6 +30,8 @@ CT = [
     "0.05",
     "--no-cycle-loads",
 ]
+# the gains tests look at what the flags change, not at the tracking (a 50 kg model error)
+LOOSE = ["--no-end-stops", "--tracking-tolerance", "180"]
 PASSIVE = ["simulate", "--machine", "mini-backhoe", "--passive", "--duration", "0.2",
            "--q0", "10", "200", "250", "--deg", "--dt", "0.01"]  # fmt: skip
 
@@ -107,18 +109,16 @@ def test_passive_energy(capsys):
 
 def test_gains_override_and_file(capsys, tmp_path):
     # without end-stops: at dt = 0.05 s they are soft (0.5/dt) and would mask the gains
-    base = run_json(capsys, *CT, "--no-end-stops", "--mass-error", "50")
+    base = run_json(capsys, *CT, *LOOSE, "--mass-error", "50")
     # softer than the defaults (kp = 100 1/s^2, kd = 20 1/s; dt = 0.05 s keeps kd dt < 1)
-    soft = run_json(capsys, *CT, "--no-end-stops", "--mass-error", "50", "--kp", "25", "--kd", "10")
+    soft = run_json(capsys, *CT, *LOOSE, "--mass-error", "50", "--kp", "25", "--kd", "10")
     assert soft["q"] != base["q"] and soft["tau_command"] != base["tau_command"]  # the flags act
-    per_joint = run_json(capsys, *CT, "--no-end-stops", "--mass-error", "50", "--kp", "25", "25", "25",
+    per_joint = run_json(capsys, *CT, *LOOSE, "--mass-error", "50", "--kp", "25", "25", "25",
                          "--kd", "10")  # fmt: skip
     assert per_joint["q"] == soft["q"]
     f = tmp_path / "gains.toml"
     f.write_text("kp = [25.0, 25.0, 25.0]\nkd = 1.0\n")
-    from_file = run_json(
-        capsys, *CT, "--no-end-stops", "--mass-error", "50", "--gains", str(f), "--kd", "10"
-    )
+    from_file = run_json(capsys, *CT, *LOOSE, "--mass-error", "50", "--gains", str(f), "--kd", "10")
     assert from_file["q"] == soft["q"]  # the flag overrides the file's kd
 
 
@@ -216,3 +216,23 @@ def test_gains_file_errors(capsys, tmp_path):
         code, out, err = run(capsys, *CT, "--gains", str(f))
         assert code == 2 and err.startswith("backhoe: error: `--gains`"), err
         assert err.count("\n") == 1
+
+
+def test_failed_run_exits_3_and_leads_with_the_verdict(capsys):
+    """paper-dig with its 7626 N load cannot be followed within the relief limits
+    (docs/simulation.md): exit 3, the first line says what went wrong; the JSON leads with it."""
+    argv = ["simulate", "--machine", "mini-backhoe", "--cycle", "paper-dig", "--dt", "0.05"]
+    code, out, err = run(capsys, *argv)
+    assert code == 3 and err == ""
+    first = out.splitlines()[0]
+    assert first.startswith("FAILED: ") and "(tolerance 1 deg)" in first, first
+    assert "relief limits acted" in first
+    code, out, err = run(capsys, *argv, "--json")
+    d = json.loads(out)
+    assert code == 3 and list(d)[:3] == ["success", "verdict", "outcomes"]
+    assert d["success"] is False and d["verdict"] == first
+    assert d["outcomes"]["integration_ok"] is True and d["outcomes"]["force_limits_ok"] is False
+    assert len(d["outcomes"]["force_limit_share"]) == 3
+    # a looser tolerance is taken in degrees
+    code, out, _ = run(capsys, *argv, "--json", "--tracking-tolerance", "5")
+    assert json.loads(out)["outcomes"]["tracking_tolerance"] == pytest.approx(np.radians(5))

@@ -112,12 +112,13 @@ def test_fuzz_out_of_range_numbers(mini, name, value):
 
 
 def test_unstable_gains_blow_up_as_a_failure(mini):
-    """Gains far beyond what the step holds (kd dt = 2e4) from a start 0.01 rad off: the run must
-    end as an integration failure with NaN-free JSON, not warn."""
+    """Gains far beyond what the step holds (kd dt = 2e4) from a start 0.01 rad off, no relief
+    limits to bound the torque: the run must end as an integration failure with NaN-free JSON,
+    not warn."""
     q0 = backhoe.joint_limits(mini).mean(axis=1) + 0.01
     r = _clean_error_or_result(
         lambda: backhoe.simulate(mini, _hold(mini), dt=1e-2, q0=q0, fast=False,
-                                 gains={"kp": 1e12, "kd": 2e6})
+                                 gains={"kp": 1e12, "kd": 2e6}, force_limits=False)
     )  # fmt: skip
     assert r is not None and not r.success and not r.outcomes.integration_ok, r.message
     assert "non-finite" in r.message and r.verdict.startswith("FAILED: the integration failed")
@@ -198,7 +199,7 @@ def test_cli_gains_binary_and_huge(capsys, tmp_path):
 
 def test_cli_blow_up_is_exit_1_with_clean_json(capsys):
     code = main(["simulate", "--machine", "mini-backhoe", "--cycle", "paper-dig", "--dt", "0.05",
-                 "--kd", "1e6", "--no-cycle-loads", "--json"])  # fmt: skip
+                 "--kd", "1e6", "--no-cycle-loads", "--no-force-limits", "--json"])  # fmt: skip
     out = capsys.readouterr()
     assert code == 1, out.err
     assert out.err == ""
