@@ -30,8 +30,9 @@ CT = [
     "0.05",
     "--no-cycle-loads",
 ]
-# the gains tests look at what the flags change, not at the tracking (a 50 kg model error)
-LOOSE = ["--no-end-stops", "--tracking-tolerance", "180"]
+# the gains tests look at what the flags change, not at the outcomes of a 50 kg model error at
+# dt = 0.05 s (off its reference, at the relief limits 45 % of the time)
+LOOSE = ["--no-end-stops", "--no-force-limits", "--tracking-tolerance", "180"]
 PASSIVE = ["simulate", "--machine", "mini-backhoe", "--passive", "--duration", "0.2",
            "--q0", "10", "200", "250", "--deg", "--dt", "0.01"]  # fmt: skip
 

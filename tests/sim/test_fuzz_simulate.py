@@ -199,7 +199,8 @@ def test_cli_gains_binary_and_huge(capsys, tmp_path):
 
 def test_cli_blow_up_is_exit_1_with_clean_json(capsys):
     code = main(["simulate", "--machine", "mini-backhoe", "--cycle", "paper-dig", "--dt", "0.05",
-                 "--kd", "1e6", "--no-cycle-loads", "--no-force-limits", "--json"])  # fmt: skip
+                 "--controller", "cylinder-pid", "--kd", "1e12", "--no-cycle-loads",
+                 "--no-force-limits", "--json"])  # fmt: skip
     out = capsys.readouterr()
     assert code == 1, out.err
     assert out.err == ""
@@ -213,3 +214,27 @@ def test_cli_huge_rate_is_exit_2(capsys):
                  "--q0", "0.5", "4.4", "5.2", "--qd0", "1e200", "0", "0"])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 2 and "`qd0` must be within" in err and err.count("\n") == 1, err
+
+
+@FUZZ
+@given(duration=st.floats(3e3, 1e300), rate=st.floats(1e-300, 1e-6))
+def test_fuzz_huge_segments_are_capped(mini, duration, rate):
+    """A segment of a huge duration, or one timed by a tiny rate limit, is refused before the
+    cycle is sampled (cycle_duration_bound), at the default dt = 1 ms."""
+    q = backhoe.joint_limits(mini).mean(axis=1)
+    deg = np.degrees(q).tolist()
+    seg = {"name": "s", "kind": "joint", "target_deg": (np.degrees(q) + 5).tolist()}
+    timed = cycle_from_dict(
+        {
+            "name": "long",
+            "start_deg": deg,
+            "segments": [{**seg, "profile": "quintic", "duration": duration}],
+        }
+    )
+    limited = cycle_from_dict({"name": "slow", "start_deg": deg,
+                               "segments": [{**seg, "profile": "trapezoid",
+                                             "rate_limit_deg_s": rate,
+                                             "accel_limit_deg_s2": 1.0}]})  # fmt: skip
+    for cyc in (timed, limited):
+        with pytest.raises(backhoe.BackhoeError, match="limit"):
+            backhoe.simulate(mini, cyc)
