@@ -31,8 +31,8 @@ CT = [
     "--no-cycle-loads",
 ]
 # the gains tests look at what the flags change, not at the outcomes of a 50 kg model error at
-# dt = 0.05 s (off its reference, at the relief limits 45 % of the time)
-LOOSE = ["--no-end-stops", "--no-force-limits", "--tracking-tolerance", "180"]
+# dt = 0.05 s (at the relief limits 45 % of the time: exit 3)
+LOOSE = ["--no-end-stops", "--tracking-tolerance", "180"]
 PASSIVE = ["simulate", "--machine", "mini-backhoe", "--passive", "--duration", "0.2",
            "--q0", "10", "200", "250", "--deg", "--dt", "0.01"]  # fmt: skip
 
@@ -59,9 +59,9 @@ def run(capsys, *argv):
     return code, out.out, out.err
 
 
-def run_json(capsys, *argv):
+def run_json(capsys, *argv, codes=(0,)):
     code, out, err = run(capsys, *argv, "--json")
-    assert code == 0, err
+    assert code in codes, err
     assert err == ""
     return json.loads(out)
 
@@ -110,16 +110,20 @@ def test_passive_energy(capsys):
 
 def test_gains_override_and_file(capsys, tmp_path):
     # without end-stops: at dt = 0.05 s they are soft (0.5/dt) and would mask the gains
-    base = run_json(capsys, *CT, *LOOSE, "--mass-error", "50")
+    base = run_json(capsys, *CT, *LOOSE, "--mass-error", "50", codes=(0, 3))
     # softer than the defaults (kp = 100 1/s^2, kd = 20 1/s; dt = 0.05 s keeps kd dt < 1)
-    soft = run_json(capsys, *CT, *LOOSE, "--mass-error", "50", "--kp", "25", "--kd", "10")
+    soft = run_json(
+        capsys, *CT, *LOOSE, "--mass-error", "50", "--kp", "25", "--kd", "10", codes=(0, 3)
+    )
     assert soft["q"] != base["q"] and soft["tau_command"] != base["tau_command"]  # the flags act
     per_joint = run_json(capsys, *CT, *LOOSE, "--mass-error", "50", "--kp", "25", "25", "25",
-                         "--kd", "10")  # fmt: skip
+                         "--kd", "10", codes=(0, 3))  # fmt: skip
     assert per_joint["q"] == soft["q"]
     f = tmp_path / "gains.toml"
     f.write_text("kp = [25.0, 25.0, 25.0]\nkd = 1.0\n")
-    from_file = run_json(capsys, *CT, *LOOSE, "--mass-error", "50", "--gains", str(f), "--kd", "10")
+    from_file = run_json(
+        capsys, *CT, *LOOSE, "--mass-error", "50", "--gains", str(f), "--kd", "10", codes=(0, 3)
+    )
     assert from_file["q"] == soft["q"]  # the flag overrides the file's kd
 
 

@@ -726,7 +726,9 @@ def test_compiled_kernel_equals_numpy_path_with_soil(mini, soil_model):
     agree to the sensitivity of the cut's on/off switching, ~1e-9 rad measured."""
     pytest.importorskip("numba")
     soil = "loam" if soil_model != "constant" else backhoe.ResistiveForce(3000.0, 0.1, 0.2)
-    kw = dict(dt=1e-2, soil=soil, soil_model=soil_model, terrain="flat:-0.6")
+    # at 10 rad/s (the measured agreement); the 50 rad/s default stiffens the loop and the cut's
+    # on/off switching then parts the two runs by up to 0.06 rad (McKyes)
+    kw = dict(dt=1e-2, soil=soil, soil_model=soil_model, terrain="flat:-0.6", gains=_CT10)
     a = backhoe.simulate(mini, "work-cycle", fast=False, **kw)
     b = backhoe.simulate(mini, "work-cycle", fast=True, **kw)
     assert a.outcomes.integration_ok and b.outcomes.integration_ok
@@ -763,7 +765,7 @@ def test_compiled_kernel_equals_numpy_path_on_a_terrain_profile(mini):
     2.1 m): the kernel's terrain lookup and slope against Terrain.height_and_slope."""
     pytest.importorskip("numba")
     kw = dict(dt=1e-2, soil="loam", soil_model="balovnev",
-              terrain="profile:1.0,-0.45,2.0,-0.6,2.6,-0.75,3.5,-0.65")  # fmt: skip
+              terrain="profile:1.0,-0.45,2.0,-0.6,2.6,-0.75,3.5,-0.65", gains=_CT10)  # fmt: skip
     a = backhoe.simulate(mini, "work-cycle", fast=False, **kw)
     b = backhoe.simulate(mini, "work-cycle", fast=True, **kw)
     assert np.abs(a.soil_force).max() > 1e4  # it digs
