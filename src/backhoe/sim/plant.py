@@ -17,6 +17,7 @@ from backhoe.dynamics import lagrange
 from backhoe.hydraulics.api import joint_limits
 from backhoe.hydraulics.geometry import cylinder_kinematics
 from backhoe.kinematics.chain import frames
+from backhoe.model.constants import STANDARD_GRAVITY
 from backhoe.soil.interaction import soil_state
 
 __all__ = ["Plant", "end_stop_stiffness", "STOP_OMEGA", "COULOMB_EPS"]
@@ -61,7 +62,7 @@ class Plant:
             self.unit = dataclasses.replace(
                 machine, mass=np.r_[np.zeros(n - 1), 1.0], com=com, inertia=np.zeros((n, 3, 3))
             )
-            self.density = soil.gamma / 9.80665 if hasattr(soil, "gamma") else 0.0
+            self.density = soil.gamma / STANDARD_GRAVITY if hasattr(soil, "gamma") else 0.0
             self.capacity = machine.bucket.heaped_capacity
 
     @functools.cached_property
