@@ -8,8 +8,13 @@ command group adds its subcommands (``add_parsers``).
 from __future__ import annotations
 
 import argparse
+import logging
+import os
 import sys
 
+import numpy as np
+
+import backhoe
 from backhoe.cli import cycles, dynamics, hydraulics, simulate, soil
 from backhoe.cli.common import Parser
 from backhoe.errors import BackhoeError
@@ -17,19 +22,55 @@ from backhoe.errors import BackhoeError
 
 def build_parser() -> argparse.ArgumentParser:
     p = Parser(prog="backhoe", description="Dynamics of hydraulic backhoe excavators.")
+    p.add_argument("--version", action="version", version=f"backhoe {backhoe.__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
     for group in (dynamics, hydraulics, cycles, soil, simulate):
         group.add_parsers(sub)
     return p
 
 
+def _show_compile_notices() -> None:
+    """A first run's slow builds (derivation, kernel compile) announce themselves on stderr."""
+    log = logging.getLogger("backhoe.compile")
+    if not log.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("backhoe: %(message)s ..."))
+        log.addHandler(handler)
+        log.setLevel(logging.INFO)
+        log.propagate = False
+
+
+# the status of a process killed by SIGPIPE, as `yes | head -1` leaves `yes`
+_EXIT_BROKEN_PIPE = 128 + 13
+
+
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
+    """Run one command; bad input is one line on stderr and status 2.
+
+    Floating-point warnings are silenced: every value a command prints is checked to be finite
+    (``cli.common.dumps``, ``soil_force``) and a non-finite one is a one-line error instead.
+    When the reader of stdout goes away (``backhoe ... | head``), it exits quietly.
+    """
+    _show_compile_notices()
     try:
-        return args.func(args)
+        with np.errstate(all="ignore"):
+            args = build_parser().parse_args(argv)
+            return args.func(args)
     except BackhoeError as err:
         print(f"backhoe: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        _silence_stdout()
+        return _EXIT_BROKEN_PIPE
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null, so that flushing at exit does not raise again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # stdout is not a file (captured in tests)
+        pass
 
 
 if __name__ == "__main__":
