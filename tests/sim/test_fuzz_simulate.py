@@ -121,7 +121,8 @@ def test_unstable_gains_blow_up_as_a_failure(mini):
                                  gains={"kp": 1e12, "kd": 2e6}, force_limits=False)
     )  # fmt: skip
     assert r is not None and not r.success and not r.outcomes.integration_ok, r.message
-    assert "non-finite" in r.message and r.verdict.startswith("FAILED: the integration failed")
+    assert "non-finite" in r.message or "blew up" in r.message
+    assert r.verdict.startswith("FAILED: the integration failed")
     _json_ok(r, mini)
 
 

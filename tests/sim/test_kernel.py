@@ -103,7 +103,7 @@ def test_kernel_equals_numpy_path(case, request, requires_numba):
     kw = {k: v(m) if callable(v) and k in ("model", "q0") else v for k, v in kw.items()}
     a = backhoe.simulate(m, cycle, dt=1e-2, fast=False, **kw)
     b = backhoe.simulate(m, cycle, dt=1e-2, fast=True, **kw)
-    assert a.outcomes.integration_ok, a.message
+    assert np.all(a.outcomes.integration_ok), a.message
     assert a.verdict == b.verdict  # the same outcomes (success means more than integrating)
     assert b.q.shape == a.q.shape
     if "soil" in kw:

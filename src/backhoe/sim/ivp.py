@@ -59,6 +59,8 @@ def run_ivp(run) -> Recording:
         if budget[0] < 0:
             raise _Abort(f"stopped at t = {t:.4f} s after too many steps ({MAX_RHS_PER_SAMPLE} "
                          "right-hand sides per output sample): the run is stiff or blowing up")  # fmt: skip
+        if not np.all(np.abs(y) < 1e3 * BLOW_UP):  # a trial state past the blow-up event
+            raise _Abort(f"the state blew up (|y| >= {1e3 * BLOW_UP:g}) at t = {t:.4f} s")
         qq, vv, pp, zz = unpack(y)
         cmd, zr = loop.command(t, None, qq, vv, zz)
         tq, _ = plant.actuator(qq, cmd)

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from backhoe.batching import MAX_MAGNITUDE
 from backhoe.dynamics import api as dyn
 
 __all__ = ["SimulationResult", "Outcomes", "outcomes_of", "verdict"]
@@ -84,20 +85,21 @@ class SimulationResult:
 
     @functools.cached_property
     def energy(self) -> np.ndarray:
-        """Kinetic plus potential energy [J], (N,) or (B, N); computed on first use."""
+        """Kinetic plus potential energy [J], (N,) or (B, N); computed on first use. NaN at the
+        samples of a blown-up run whose state is beyond what the dynamics accept."""
         m = self._machine
+        q, qd = np.asarray(self.q), np.asarray(self.qd)
+        ok = np.all((np.abs(q) <= MAX_MAGNITUDE) & (np.abs(qd) <= MAX_MAGNITUDE), axis=-1)
+        out = np.full(ok.shape, np.nan)
         with np.errstate(all="ignore"):
-            if self.q.ndim == 2:
-                return dyn.kinetic_energy(
-                    m, self.q, self.qd, method="lagrange-euler"
-                ) + dyn.potential_energy(m, self.q)
-            return np.stack(
-                [
-                    dyn.kinetic_energy(m, q, v, method="lagrange-euler")
-                    + dyn.potential_energy(m, q)
-                    for q, v in zip(self.q, self.qd, strict=True)
-                ]
-            )
+            for idx in np.ndindex(ok.shape[:-1]):  # one rollout at a time
+                sel = ok[idx]
+                if sel.any():
+                    qq, vv = q[idx][sel], qd[idx][sel]
+                    out[idx][sel] = dyn.kinetic_energy(
+                        m, qq, vv, method="lagrange-euler"
+                    ) + dyn.potential_energy(m, qq)
+        return out
 
     @property
     def verdict(self) -> str:

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from backhoe.errors import InputError
+from backhoe.sim.ivp import BLOW_UP
 from backhoe.sim.recording import Recording
 
 __all__ = ["run_rk4"]
@@ -26,6 +28,17 @@ def _stage(run, z_size, hold):
     return deriv
 
 
+def _step(deriv, x0, k1, t, h, cmd):
+    """One classical Runge-Kutta step of (q, qd, payload, z) from x0 with slopes k1 at t."""
+    k2 = deriv(*(x + 0.5 * h * d for x, d in zip(x0, k1, strict=True)), t + 0.5 * h, cmd)
+    k3 = deriv(*(x + 0.5 * h * d for x, d in zip(x0, k2, strict=True)), t + 0.5 * h, cmd)
+    k4 = deriv(*(x + h * d for x, d in zip(x0, k3, strict=True)), t + h, cmd)
+    return tuple(
+        x + h / 6 * (d1 + 2 * d2 + 2 * d3 + d4)
+        for x, d1, d2, d3, d4 in zip(x0, k1, k2, k3, k4, strict=True)
+    )
+
+
 def run_rk4(run) -> Recording:
     """Step the run over its time grid; stops at the first non-finite state."""
     t_grid, B, n = run.t_grid, run.B, run.n
@@ -39,8 +52,8 @@ def run_rk4(run) -> Recording:
     dumped = payload.copy()  # the payload as the current dump segment started
     for i in range(N):
         t = t_grid[i]
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            rec.stop(i, f"the state became non-finite at t = {t:.4f} s")
+        if not (np.all(np.abs(q) < BLOW_UP) and np.all(np.abs(qd) < BLOW_UP)):  # NaN too
+            rec.stop(i, f"the state became non-finite (or beyond {BLOW_UP:g}) at t = {t:.4f} s")
             break
         cmd, zrate = loop.command(t, i, q, qd, z)
         tau, f = plant.actuator(q, cmd)
@@ -51,13 +64,11 @@ def run_rk4(run) -> Recording:
         h = t_grid[i + 1] - t
         x0 = (q, qd, payload, z)
         k1 = (qd, qdd, rate, zrate)
-        k2 = deriv(*(x + 0.5 * h * d for x, d in zip(x0, k1, strict=True)), t + 0.5 * h, cmd)
-        k3 = deriv(*(x + 0.5 * h * d for x, d in zip(x0, k2, strict=True)), t + 0.5 * h, cmd)
-        k4 = deriv(*(x + h * d for x, d in zip(x0, k3, strict=True)), t + h, cmd)
-        q, qd, payload, z = (
-            x + h / 6 * (d1 + 2 * d2 + 2 * d3 + d4)
-            for x, d1, d2, d3, d4 in zip(x0, k1, k2, k3, k4, strict=True)
-        )
+        try:  # the arguments are checked: only a blown-up stage state is refused in here
+            q, qd, payload, z = _step(deriv, x0, k1, t, h, cmd)
+        except InputError as err:
+            rec.stop(i + 1, f"the state blew up in the step from t = {t:.4f} s ({err})")
+            break
         if run.soil is not None:
             payload = np.minimum(payload, run.machine.bucket.heaped_capacity)
             if dump is not None and np.isfinite(dump[i + 1]):  # a dump empties it linearly
