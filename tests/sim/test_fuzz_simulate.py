@@ -180,7 +180,7 @@ def test_bad_batches_and_types(mini, kw, match):
     ],
 )
 def test_cli_bad_input_exit_2(capsys, argv):
-    code = main(["simulate", "--machine", "mini-backhoe", "--cycle", "paper-dig", *argv])
+    code = main(argv=["simulate", "--machine", "mini-backhoe", "--cycle", "paper-dig", *argv])
     out = capsys.readouterr()
     assert code == 2, out
     assert out.err.startswith("backhoe: error:") and out.err.count("\n") == 1, out.err
@@ -192,14 +192,14 @@ def test_cli_gains_binary_and_huge(capsys, tmp_path):
     huge = tmp_path / "h.toml"
     huge.write_text("kp = 1.0\n" + "# pad\n" * 300_000)
     for f in (binary, huge):
-        code = main(["simulate", "--machine", "mini-backhoe", "--cycle", "paper-dig",
+        code = main(argv=["simulate", "--machine", "mini-backhoe", "--cycle", "paper-dig",
                      "--gains", str(f)])  # fmt: skip
         err = capsys.readouterr().err
         assert code == 2 and err.startswith("backhoe: error: `--gains`"), err
 
 
 def test_cli_blow_up_is_exit_1_with_clean_json(capsys):
-    code = main(["simulate", "--machine", "mini-backhoe", "--cycle", "paper-dig", "--dt", "0.05",
+    code = main(argv=["simulate", "--machine", "mini-backhoe", "--cycle", "paper-dig", "--dt", "0.05",
                  "--controller", "cylinder-pid", "--kd", "1e12", "--no-cycle-loads",
                  "--no-force-limits", "--json"])  # fmt: skip
     out = capsys.readouterr()
@@ -211,7 +211,7 @@ def test_cli_blow_up_is_exit_1_with_clean_json(capsys):
 
 
 def test_cli_huge_rate_is_exit_2(capsys):
-    code = main(["simulate", "--machine", "mini-backhoe", "--passive", "--duration", "0.05",
+    code = main(argv=["simulate", "--machine", "mini-backhoe", "--passive", "--duration", "0.05",
                  "--q0", "0.5", "4.4", "5.2", "--qd0", "1e200", "0", "0"])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 2 and "`qd0` must be within" in err and err.count("\n") == 1, err
