@@ -67,6 +67,9 @@ def _batch_q0(m):
     return backhoe.sample_cycle(m, "paper-dig", dt=1e-2).q[0] + rng.normal(scale=1e-3, size=(3, 3))
 
 
+# soil runs at the 10 rad/s computed-torque gains SOIL was measured at: the 50 rad/s default
+# stiffens the loop, and the cut's on/off switching then parts the two runs by up to 0.06 rad
+CT10 = {"kp": 100.0, "kd": 20.0}
 TERRAIN = "profile:1.0,-0.45,2.0,-0.6,2.6,-0.75,3.5,-0.65"
 CASES = {
     # id: (machine, cycle, simulate keywords (callables of the machine are evaluated), tolerances)
@@ -81,14 +84,14 @@ CASES = {
     "cycle loads, paper-dig": ("mini", "paper-dig", {}, LOADED),
     "cycle loads, work-cycle": ("mini", "work-cycle", {}, LOADED),
     "soil mckyes": ("mini", "work-cycle", dict(
-        soil="loam", soil_model="mckyes", terrain="flat:-0.6"), SOIL),
+        soil="loam", soil_model="mckyes", terrain="flat:-0.6", gains=CT10), SOIL),
     "soil balovnev": ("mini", "work-cycle", dict(
-        soil="loam", soil_model="balovnev", terrain="flat:-0.6"), SOIL),
+        soil="loam", soil_model="balovnev", terrain="flat:-0.6", gains=CT10), SOIL),
     "soil constant": ("mini", "work-cycle", dict(
         soil=backhoe.ResistiveForce(3000.0, 0.1, 0.2), soil_model="constant",
-        terrain="flat:-0.6"), SOIL),
+        terrain="flat:-0.6", gains=CT10), SOIL),
     "soil on a terrain profile": ("mini", "work-cycle", dict(
-        soil="loam", soil_model="balovnev", terrain=TERRAIN), SOIL),
+        soil="loam", soil_model="balovnev", terrain=TERRAIN, gains=CT10), SOIL),
     "4-DOF": ("swing", "work-cycle-swing", dict(cycle_loads=False), EXACT),
 }  # fmt: skip
 
@@ -100,7 +103,8 @@ def test_kernel_equals_numpy_path(case, request, requires_numba):
     kw = {k: v(m) if callable(v) and k in ("model", "q0") else v for k, v in kw.items()}
     a = backhoe.simulate(m, cycle, dt=1e-2, fast=False, **kw)
     b = backhoe.simulate(m, cycle, dt=1e-2, fast=True, **kw)
-    assert a.success and b.success, (a.message, b.message)
+    assert np.all(a.outcomes.integration_ok), a.message
+    assert a.verdict == b.verdict  # the same outcomes (success means more than integrating)
     assert b.q.shape == a.q.shape
     if "soil" in kw:
         assert np.abs(a.soil_force).max() > 1e3  # it digs
