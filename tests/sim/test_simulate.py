@@ -661,7 +661,7 @@ def test_cycle_starting_with_a_dump_segment(mini):
     r = backhoe.simulate(mini, cyc, fast=False, **kw)
     assert r.outcomes.integration_ok, r.message
     assert np.all(r.payload_volume == 0.0)
-    if backhoe.sim.kernel.codegen.available():
+    if backhoe.sim.kernel.available():
         f = backhoe.simulate(mini, cyc, fast=True, **kw)
         np.testing.assert_allclose(f.q, r.q, atol=1e-12)
 

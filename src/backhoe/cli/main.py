@@ -29,15 +29,12 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _show_compile_notices() -> None:
-    """A first run's slow builds (derivation, kernel compile) announce themselves on stderr."""
-    log = logging.getLogger("backhoe.compile")
-    if not log.handlers:
-        handler = logging.StreamHandler(sys.stderr)
-        handler.setFormatter(logging.Formatter("backhoe: %(message)s ..."))
-        log.addHandler(handler)
-        log.setLevel(logging.INFO)
-        log.propagate = False
+class _CompileNotices(logging.Handler):
+    """A first run's slow builds (derivation, kernel compile) announce themselves on stderr,
+    written to whatever sys.stderr is at the time (tests swap it)."""
+
+    def emit(self, record):
+        print(f"backhoe: {record.getMessage()} ...", file=sys.stderr)
 
 
 # the status of a process killed by SIGPIPE, as `yes | head -1` leaves `yes`
@@ -62,7 +59,10 @@ def main(*, argv=None) -> int:
     int
         Exit status: 0, 2 for bad input, 141 when stdout was closed.
     """
-    _show_compile_notices()
+    log, notices = logging.getLogger("backhoe.compile"), _CompileNotices()
+    log.addHandler(notices)
+    log.setLevel(logging.INFO)
+    log.propagate = False
     try:
         with np.errstate(all="ignore"):
             args = build_parser().parse_args(argv)
@@ -73,6 +73,8 @@ def main(*, argv=None) -> int:
     except BrokenPipeError:
         _silence_stdout()
         return _EXIT_BROKEN_PIPE
+    finally:
+        log.removeHandler(notices)
 
 
 def _silence_stdout() -> None:

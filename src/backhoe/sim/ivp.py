@@ -9,7 +9,6 @@ side has been evaluated ``MAX_RHS_PER_SAMPLE`` times per output sample (plus a s
 from __future__ import annotations
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from backhoe.hydraulics.geometry import cylinder_kinematics
 from backhoe.sim.recording import Recording
@@ -77,6 +76,8 @@ def run_ivp(run) -> Recording:
     y0 = np.ascontiguousarray(Y0).ravel()
     rec = Recording.empty(B, t_grid.size, n, run.machine.hydraulics is not None)
     try:
+        from scipy.integrate import solve_ivp  # 0.7 s import: only this integrator needs it
+
         sol = solve_ivp(rhs, (t_grid[0], t_grid[-1]), y0, method="DOP853", t_eval=t_grid,
                         rtol=run.rtol, atol=run.atol, events=[*ev, blow_up])  # fmt: skip
     except _Abort as stop:  # the start alone is recorded

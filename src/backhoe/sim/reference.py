@@ -6,7 +6,6 @@ interpolated between samples.
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline
 
 from backhoe.cycles.sampling import sample_cycle
 from backhoe.kinematics.chain import dh_transform
@@ -24,6 +23,8 @@ class Reference:
         self.fine = None if fine_dt is None else sample_cycle(machine, cycle, dt=fine_dt)
         if self.fine is not None:
             f = self.fine
+            from scipy.interpolate import CubicHermiteSpline  # 0.6 s import: deferred
+
             self._q = CubicHermiteSpline(f.t, f.q, f.qd, axis=0)
             self._qd = self._q.derivative()
 

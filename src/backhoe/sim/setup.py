@@ -25,7 +25,7 @@ from backhoe.cycles.sampling import trapezoid_timing
 from backhoe.cycles.spec import load_cycle
 from backhoe.errors import InputError
 from backhoe.hydraulics.api import joint_limits
-from backhoe.sim.kernel import codegen
+from backhoe.sim import kernel
 from backhoe.sim.loop import Loop
 from backhoe.sim.plant import STOP_OMEGA, Plant
 from backhoe.sim.reference import Reference, dump_fractions
@@ -237,13 +237,13 @@ def _compiled(run: Run, noise: float, fast) -> bool:
         and (planar or (run.soil is None and not loads))
         and (not loads or all(x is None or x.form in (None, "jacobian") for x in run.ref.traj.loads))
     )  # fmt: skip
-    if fast and not (eligible and codegen.available()):
+    if fast and not (eligible and kernel.available()):
         raise InputError(
             "`fast=True` needs numba and: rk4 with hold=True, a computed-torque or pd-gravity "
             "controller, no noise, a machine with cylinders (and, with soil or cycle loads, "
             "a planar boom-arm-bucket chain: DH d = alpha = 0)"
         )
-    return eligible and codegen.available()
+    return eligible and kernel.available()
 
 
 def prepare(machine, cycle, controller, soil, dt, integrator, *, gains, model, noise, seed,

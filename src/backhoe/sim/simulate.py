@@ -18,7 +18,6 @@ import dataclasses
 
 import numpy as np
 
-from backhoe.sim.compiled import run_compiled
 from backhoe.sim.ivp import run_ivp
 from backhoe.sim.plant import COULOMB_EPS, STOP_OMEGA, end_stop_stiffness
 from backhoe.sim.result import Outcomes, SimulationResult, outcomes_of
@@ -128,7 +127,12 @@ def simulate(
         fast=fast, oversample=oversample, rtol=rtol, atol=atol,
         tracking_tolerance=tracking_tolerance,
     )  # fmt: skip
-    runner = run_compiled if run.use_fast else run_rk4 if integrator == "rk4" else run_ivp
+    if run.use_fast:
+        from backhoe.sim.compiled import run_compiled  # imports numba (0.8 s): only when used
+
+        runner = run_compiled
+    else:
+        runner = run_rk4 if integrator == "rk4" else run_ivp
     with np.errstate(all="ignore"):  # a blow-up is reported in the outcomes, not as warnings
         rec = runner(run)
     return _result(run, rec)
