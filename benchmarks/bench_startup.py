@@ -51,7 +51,7 @@ def timed(*a, **k):
     return out
 codegen.run_fast = timed
 from backhoe.cli.main import main
-sys.exit(main(sys.argv[1:]))
+sys.exit(main(argv=sys.argv[1:]))
 """
 
 
@@ -62,7 +62,7 @@ def run(args, cache_dir):
     out = subprocess.run([sys.executable, "-c", PROBE, *args], env=env, capture_output=True,
                          text=True)  # fmt: skip
     wall = time.time() - t0
-    if out.returncode != 0:
+    if out.returncode not in (0, 3):  # 3: the run finished but a check failed (paper-dig does)
         raise SystemExit(f"failed: backhoe {' '.join(args)}\n{out.stderr}")
     start = [float(x.split()[1]) - t0 for x in out.stderr.splitlines() if x.startswith("RAN ")]
     return wall, (start[0] if start else np.nan)
