@@ -260,7 +260,7 @@ def single_run(args, machine, dt, t_first):
 
     def run():
         return backhoe.simulate(
-            machine, args.cycle, "computed-torque", dt=dt, integrator="rk4", hold=True,
+            machine, args.cycle, controller="computed-torque", dt=dt, integrator="rk4", hold=True,
             cycle_loads=False, fast=True,
         )  # fmt: skip
 
@@ -340,7 +340,7 @@ def gains_mc(args, machine, dt, res_single):
 
         def run(gains=gains):
             return backhoe.simulate(
-                machine, cyc, "computed-torque", dt=dt, integrator="rk4", hold=True,
+                machine, cyc, controller="computed-torque", dt=dt, integrator="rk4", hold=True,
                 cycle_loads=False, gains=gains, fast=True,
             )  # fmt: skip
 
@@ -364,7 +364,7 @@ def gains_mc(args, machine, dt, res_single):
         print(f"rollout 0 (default gains) of B = {Bmax} vs the single run: max|dq| = {d0:.1e} rad")
     for j in checks[1:]:
         s = backhoe.simulate(
-            machine, cyc, "computed-torque", dt=dt, cycle_loads=False, fast=True,
+            machine, cyc, controller="computed-torque", dt=dt, cycle_loads=False, fast=True,
             gains={"kp": kp_all[j], "kd": kd_all[j]},
         )  # fmt: skip
         print(
@@ -381,7 +381,7 @@ def gains_mc(args, machine, dt, res_single):
         backhoe.simulate(
             machine,
             cyc,
-            "computed-torque",
+            controller="computed-torque",
             dt=args.check_dt,
             cycle_loads=False,
             gains=g,
@@ -432,7 +432,7 @@ def soil_mc(args, machine):
     # warm-up: the soil path's first call (payload dynamics code, soil model set-up)
     t0 = time.perf_counter()
     backhoe.simulate(
-        machine, cyc, "computed-torque", soil=soils[:1], dt=0.05, terrain=args.terrain,
+        machine, cyc, controller="computed-torque", soil=soils[:1], dt=0.05, terrain=args.terrain,
         fast=fast,
     )  # fmt: skip
     t_warm = time.perf_counter() - t0
@@ -457,7 +457,7 @@ def soil_mc(args, machine):
     for B in args.soil_batches:
         t0 = time.perf_counter()
         r = backhoe.simulate(
-            machine, cyc, "computed-torque", soil=soils[:B], dt=dt, integrator="rk4",
+            machine, cyc, controller="computed-torque", soil=soils[:B], dt=dt, integrator="rk4",
             terrain=args.terrain, fast=fast,
         )  # fmt: skip
         sec = time.perf_counter() - t0
@@ -497,7 +497,7 @@ def soil_dt_check(args, machine, cyc, presets, fast):
     for dt in args.soil_dt_check:
         t0 = time.perf_counter()
         r = backhoe.simulate(
-            machine, cyc, "computed-torque", soil=presets, dt=dt, integrator="rk4",
+            machine, cyc, controller="computed-torque", soil=presets, dt=dt, integrator="rk4",
             terrain=args.terrain, fast=fast,
         )  # fmt: skip
         sec = time.perf_counter() - t0

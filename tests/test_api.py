@@ -44,9 +44,7 @@ ORDER = ("machine", "cycle", "q", "qd", "qdd", "tau", "load", "soil", "dt", "q0"
 
 # Public functions in files owned by other engineers in this round; the lead finishes them after
 # merging. Each is an xfail(strict): once one passes, the test fails until it leaves this set.
-PENDING = {
-    "backhoe.simulate",  # sim/simulate.py: positional controller/soil/dt, docstring entries
-}
+PENDING: set[str] = set()
 
 _ENTRY = re.compile(r"^(\*{0,2}\w+(?:\s*,\s*\*{0,2}\w+)*)\s*(?::\s*(.*))?$")
 _UNIT = re.compile(r"\[[^\]]+\]")

@@ -165,7 +165,7 @@ def test_passive_energy_conserved(name, request):
 def test_computed_torque_paper_dig_solve_ivp(mini):
     # no disturbance: the cycle's constant tip load (7626 N) is switched off
     r = backhoe.simulate(
-        mini, "paper-dig", "computed-torque", dt=1e-2, integrator="solve_ivp", cycle_loads=False
+        mini, "paper-dig", controller="computed-torque", dt=1e-2, integrator="solve_ivp", cycle_loads=False
     )
     assert r.success, r.message
     assert r.t[-1] == pytest.approx(10.3)
@@ -177,7 +177,7 @@ def test_computed_torque_paper_dig_solve_ivp(mini):
 def test_computed_torque_quintic_rk4_continuous(mini):
     a, b = _pose(mini, 0.3), _pose(mini, 0.7)
     cyc = _joint_cycle(mini, [a, ("quintic", 0.6, b), ("quintic", [0.6, 0.5, 0.4], a)])
-    r = backhoe.simulate(mini, cyc, "computed-torque", dt=2e-3, integrator="rk4", hold=False)
+    r = backhoe.simulate(mini, cyc, controller="computed-torque", dt=2e-3, integrator="rk4", hold=False)
     assert r.success and r.t[-1] == pytest.approx(1.2)
     # reference: computed-torque error dynamics from zero error (as above); measured 1.6e-9 rad
     err = np.abs(r.q - r.q_ref).max()
@@ -201,7 +201,7 @@ def _engine_run(name):
     r = backhoe.simulate(
         m,
         cyc,
-        "computed-torque",
+        controller="computed-torque",
         dt=1e-3,
         integrator="rk4",
         hold=True,
@@ -292,7 +292,7 @@ def test_end_stop_holds_boom_at_stroke_end(mini, integrator):
     s0 = cylinder_kinematics(mini, q0[None])[0][0, 0]
     assert boom.length_max - 2e-5 < s0 < boom.length_max  # joint_limits is the stroke end
     r = backhoe.simulate(
-        mini, _hold_cycle(mini, q0, 0.3), _boom_push(mini, q0), dt=1e-3, integrator=integrator
+        mini, _hold_cycle(mini, q0, 0.3), controller=_boom_push(mini, q0), dt=1e-3, integrator=integrator
     )
     assert r.outcomes.integration_ok, r.message
     # pushed at relief onto its stop: both checks fail, on the boom only
@@ -325,7 +325,7 @@ def test_end_stop_holds_impact_from_mid_stroke(mini):
     boom = mini.hydraulics.cylinders[0]
     lim = backhoe.joint_limits(mini)
     q0 = lim.mean(axis=1)
-    r = backhoe.simulate(mini, _hold_cycle(mini, q0, 0.4), _boom_push(mini, q0), dt=2e-3)
+    r = backhoe.simulate(mini, _hold_cycle(mini, q0, 0.4), controller=_boom_push(mini, q0), dt=2e-3)
     # an impact at relief pressure from mid-stroke: the boom must not leave its stroke-limited
     # range by more than a few degrees (impact energy ~20 kJ into the stop spring of
     # end_stop_stiffness), and the cylinder goes past its stroke by less than 1 cm
@@ -372,7 +372,7 @@ def test_force_limits(name, duration, request):
     pull = np.array([c.pull_capacity for c in cyl])
     q0 = _pose(m, 0.5)
     cyc = _hold_cycle(m, q0, duration)
-    r = backhoe.simulate(m, cyc, _huge(m.n, k), dt=2e-3)
+    r = backhoe.simulate(m, cyc, controller=_huge(m.n, k), dt=2e-3)
     assert r.outcomes.integration_ok and r.outcomes.force_limits_ok is False
     f = r.cylinder_force
     # reference: Cylinder.push_capacity / pull_capacity at relief pressure
@@ -391,7 +391,7 @@ def test_force_limits(name, duration, request):
     if k:
         np.testing.assert_array_equal(r.tau[:, 0], r.tau_command[:, 0])  # swing unlimited
     # without the limits the command goes through unchanged
-    r2 = backhoe.simulate(m, cyc, _huge(m.n, k), dt=2e-3, force_limits=False)
+    r2 = backhoe.simulate(m, cyc, controller=_huge(m.n, k), dt=2e-3, force_limits=False)
     np.testing.assert_allclose(r2.tau, r2.tau_command, rtol=1e-12, atol=1e-9)
     assert np.abs(r2.cylinder_force).max() > 2 * push.max()
 
@@ -457,7 +457,7 @@ _CT10 = {"kp": 100.0, "kd": 20.0}  # computed torque at 10 rad/s, the numbers me
 @functools.lru_cache(maxsize=1)
 def _ct_exact_3s():
     m = backhoe.load_machine("mini-backhoe")
-    r = backhoe.simulate(m, _short_paper_dig(3.0), "computed-torque", dt=5e-3, gains=_CT10)
+    r = backhoe.simulate(m, _short_paper_dig(3.0), controller="computed-torque", dt=5e-3, gains=_CT10)
     return float(np.abs(r.q - r.q_ref).max())
 
 
@@ -469,7 +469,7 @@ def _ct_exact_3s():
     ],
 )
 def test_pd_gravity_and_cylinder_pid_track(mini, controller, bound):
-    r = backhoe.simulate(mini, _short_paper_dig(3.0), controller, dt=5e-3, integrator="rk4")
+    r = backhoe.simulate(mini, _short_paper_dig(3.0), controller=controller, dt=5e-3, integrator="rk4")
     assert r.outcomes.integration_ok and r.t[-1] == pytest.approx(3.0)
     err = np.abs(r.q - r.q_ref).max()
     # reference: the reference motion itself (no exact-tracking law); bound measured x 2
@@ -482,7 +482,7 @@ def test_pd_gravity_and_cylinder_pid_track(mini, controller, bound):
 
 def test_computed_torque_model_mismatch(mini):
     heavy = dataclasses.replace(mini, mass=mini.mass + np.array([0.0, 0.0, 20.0]))
-    r = backhoe.simulate(mini, _short_paper_dig(3.0), "computed-torque", dt=5e-3, model=heavy,
+    r = backhoe.simulate(mini, _short_paper_dig(3.0), controller="computed-torque", dt=5e-3, model=heavy,
                          gains=_CT10)  # fmt: skip
     err = np.abs(r.q - r.q_ref).max()
     exact = _ct_exact_3s()
@@ -497,7 +497,7 @@ def test_measurement_noise_reproducible(mini):
     cyc = _short_paper_dig(1.0)
 
     def run(seed, noise=1e-4):
-        return backhoe.simulate(mini, cyc, "computed-torque", dt=5e-3, noise=noise, seed=seed)
+        return backhoe.simulate(mini, cyc, controller="computed-torque", dt=5e-3, noise=noise, seed=seed)
 
     a, b, c, clean = run(7), run(7), run(8), run(0, noise=0.0)
     np.testing.assert_array_equal(a.q, b.q)  # same seed, same run
@@ -575,7 +575,7 @@ def test_cylinder_pid_integral_reported_solve_ivp(mini):
     r = backhoe.simulate(
         mini,
         cyc,
-        "cylinder-pid",
+        controller="cylinder-pid",
         gains={"kp": 2e6, "kd": 2e5, "ki": 1e6},
         dt=1e-2,
         integrator="solve_ivp",
@@ -596,8 +596,8 @@ def test_continuous_cylinder_pid_integral_is_a_state(mini):
     a, b = _pose(mini, 0.3), _pose(mini, 0.4)
     cyc = _joint_cycle(mini, [a, ("quintic", 0.5, b)])
     kw = dict(gains={"kp": 2e6, "kd": 2e5, "ki": 2e7}, dt=1e-3, cycle_loads=False)
-    rk = backhoe.simulate(mini, cyc, "cylinder-pid", hold=False, **kw)
-    iv = backhoe.simulate(mini, cyc, "cylinder-pid", integrator="solve_ivp", **kw)
+    rk = backhoe.simulate(mini, cyc, controller="cylinder-pid", hold=False, **kw)
+    iv = backhoe.simulate(mini, cyc, controller="cylinder-pid", integrator="solve_ivp", **kw)
     assert rk.outcomes.integration_ok and iv.outcomes.integration_ok
     err = np.abs(rk.q - iv.q).max()
     track = np.abs(iv.q - iv.q_ref).max()

@@ -64,7 +64,12 @@ def add_parsers(sub) -> None:
     cy.add_argument("--method", default="newton-euler", choices=dynamics.METHODS)
     cy.add_argument("--conventions", default="physical", choices=sorted(dynamics.CONVENTIONS))
     cy.add_argument("--soil", help="soil preset (e.g. loam) or TOML file: compute the soil force")
-    cy.add_argument("--soil-model", default="mckyes", choices=["mckyes", "balovnev", "zelenin"])
+    cy.add_argument(
+        "--soil-model",
+        default=None,
+        choices=["mckyes", "balovnev", "zelenin"],
+        help="with --soil (default mckyes)",
+    )
     cy.add_argument("--terrain", help="with --soil: 'flat:H' or 'profile:x0,y0,x1,y1,...' [m]")
     cy.add_argument("--out", help="folder for the CSV time series and the figures")
     cy.add_argument("--gif", action="store_true", help="with --out, also an animated GIF")

@@ -69,7 +69,12 @@ def add_parsers(sub) -> None:
     )
     s.add_argument("--deg", action="store_true", help="--q0/--qd0 are in degrees")
     s.add_argument("--soil", help="soil preset (e.g. loam) or TOML file; needs --terrain")
-    s.add_argument("--soil-model", default="mckyes", choices=["mckyes", "balovnev", "zelenin"])
+    s.add_argument(
+        "--soil-model",
+        default=None,
+        choices=["mckyes", "balovnev", "zelenin"],
+        help="with --soil (default mckyes)",
+    )
     s.add_argument("--terrain", help="with --soil: 'flat:H' or 'profile:x0,y0,x1,y1,...' [m]")
     s.add_argument("--integrator", default="rk4", choices=INTEGRATORS)
     s.add_argument(

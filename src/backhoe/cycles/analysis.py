@@ -15,8 +15,8 @@ from backhoe.errors import InputError
 from backhoe.hydraulics import api as hyd
 from backhoe.kinematics import tip_position
 from backhoe.kinematics.chain import frames
-from backhoe.soil import load_soil
-from backhoe.soil.interaction import Terrain, parse_terrain, soil_along_path
+from backhoe.soil.ground import ground_of
+from backhoe.soil.interaction import soil_along_path
 
 __all__ = ["CycleResult", "Peak", "ReliefExceedance", "analyze_cycle", "relief_exceedance"]
 
@@ -238,7 +238,7 @@ def analyze_cycle(
     cycle,
     *,
     soil=None,
-    soil_model: str = "mckyes",
+    soil_model: str | None = None,
     terrain=None,
     dt: float = 0.01,
     method: str = "newton-euler",
@@ -248,10 +248,10 @@ def analyze_cycle(
 
     Each sample's torque is inverse dynamics at that sample (see :func:`backhoe.torque_terms`).
     Without `soil` the soil load is each segment's constant resistive force. With `soil` (a
-    :class:`backhoe.soil.Soil` or a preset name) and `terrain` (a Terrain or 'flat:H' /
-    'profile:...'), the soil force follows from `soil_model` wherever the bucket cuts, and the
-    swept soil rides in the bucket as payload (backhoe.soil.interaction); the cycle's constant
-    loads are then not used.
+    :class:`backhoe.soil.Ground`: soil, terrain and force model in one value; or a soil with
+    `terrain` and `soil_model` beside it), the soil force follows from the model wherever the
+    bucket cuts, and the swept soil rides in the bucket as payload (backhoe.soil.interaction);
+    the cycle's constant loads are then not used.
 
     Cylinder forces and pressures are physical quantities: on a machine with hydraulics only
     ``conventions="physical"`` is accepted (the paper's set flips gravity's sign and maps the
@@ -264,13 +264,14 @@ def analyze_cycle(
     cycle : str, path, Cycle or Trajectory
         A built-in cycle name, a cycle file, a :class:`Cycle` (sampled at `dt`) or a sampled
         :class:`Trajectory` (used as it is; `dt` is then not used).
-    soil : Soil, str or None
-        A soil or a soil preset name or file; None uses each segment's constant load.
-    soil_model : {"mckyes", "balovnev", "zelenin", "constant"}
-        The soil-force model (:data:`backhoe.soil.MODELS`), used only with `soil`.
+    soil : Ground, Soil, str or None
+        The ground (:class:`backhoe.soil.Ground`), or a soil, soil preset name or file with
+        `terrain` beside it; None uses each segment's constant load.
+    soil_model : {"mckyes", "balovnev", "zelenin", "constant"} or None
+        Beside a bare soil: the soil-force model (:data:`backhoe.soil.MODELS`); None is "mckyes".
     terrain : Terrain, str or None
-        The ground surface, a Terrain or ``'flat:H'`` / ``'profile:x1,y1,x2,y2,...'`` in the
-        digging plane [m]; required with `soil`.
+        Beside a bare soil: the ground surface, a Terrain or ``'flat:H'`` /
+        ``'profile:x1,y1,x2,y2,...'`` in the digging plane [m]; required then.
     dt : float
         Sampling step of a cycle that is not yet a Trajectory [s], > 0.
     method : {"newton-euler", "lagrange-euler", "paper"}
@@ -290,15 +291,19 @@ def analyze_cycle(
     rigid = dyn.torque_terms(machine, q, qd, qdd, method=method, conventions=conventions)
     soil_path = None
     payload_t = None
-    if soil is not None:
-        if terrain is None:
+    ground = ground_of(soil, soil_model=soil_model, terrain=terrain)
+    if ground is not None:
+        if isinstance(ground.soil, list):
             raise InputError(
-                "`terrain` is required with `soil` (e.g. 'flat:-0.6'; metres, digging plane)"
+                "`soil`: analyze_cycle takes one soil, not a list (simulate takes many)"
             )
-        ground = terrain if isinstance(terrain, Terrain) else parse_terrain(terrain)
-        soil_obj = load_soil(soil) if isinstance(soil, str) else soil
         soil_path = soil_along_path(
-            machine, traj, soil_obj, soil_model, ground, dump_segments=traj.dump_segments
+            machine,
+            traj,
+            ground.soil,
+            ground.model,
+            ground.terrain,
+            dump_segments=traj.dump_segments,
         )
         load_t = dyn.load_torque(machine, q, soil_path.force, conventions=conventions)
         payload_t = _payload_torque(machine, traj, soil_path.payload_mass, conventions)
@@ -345,7 +350,7 @@ def analyze_cycle(
         conventions=conventions,
         method=method,
         soil=soil_path,
-        soil_model=soil_model if soil is not None else None,
+        soil_model=None if ground is None else ground.model,
         relief=None if cyl is None else relief_exceedance(machine, t, cyl),
     )
 

@@ -29,8 +29,8 @@ from backhoe.sim import kernel
 from backhoe.sim.loop import Loop
 from backhoe.sim.plant import STOP_OMEGA, Plant
 from backhoe.sim.reference import Reference, dump_fractions
-from backhoe.soil import load_soil, stack_soils
-from backhoe.soil.interaction import Terrain, parse_terrain
+from backhoe.soil import stack_soils
+from backhoe.soil.ground import ground_of
 
 __all__ = ["Run", "prepare", "INTEGRATORS", "MAX_SAMPLES", "MAX_NUMPY_STEPS",
            "TRACKING_TOLERANCE", "MAX_GAINS_BYTES", "cycle_duration_bound", "real"]  # fmt: skip
@@ -145,11 +145,9 @@ def _soils(soil):
     """(the soil for the plant, or None; the number of rollouts a list of soils is for, or None)."""
     if soil is None:
         return None, None
-    if isinstance(soil, list | tuple):
-        if not soil:
-            raise InputError("`soil` is an empty list; give one soil per rollout, or one soil")
-        return stack_soils([load_soil(x) if isinstance(x, str) else x for x in soil]), len(soil)
-    return (load_soil(soil) if isinstance(soil, str) else soil), None
+    if isinstance(soil, list):
+        return stack_soils(soil), len(soil)
+    return soil, None
 
 
 def _state(name, value, bound, unit):
@@ -282,12 +280,11 @@ def prepare(machine, cycle, controller, soil, dt, integrator, *, gains, model, n
     b, single, _ = joint_batches(
         machine, q0=_state("q0", q0, MAX_ANGLE, "rad"), qd0=_state("qd0", qd0, MAX_RATE, "rad/s")
     )
-    soil_obj, soil_batch = _soils(soil)
-    terrain_obj = None
-    if soil is not None:
-        if terrain is None:
-            raise InputError("`terrain` is required with `soil` (e.g. 'flat:-0.6')")
-        terrain_obj = terrain if isinstance(terrain, Terrain) else parse_terrain(terrain)
+    ground = ground_of(soil, soil_model=soil_model, terrain=terrain)
+    soil_obj, soil_batch = _soils(None if ground is None else ground.soil)
+    terrain_obj = None if ground is None else ground.terrain
+    soil_model = None if ground is None else ground.model
+    if ground is not None:
         machine.require_bucket()
     model = model if model is not None else machine
     ctrl = _controller(controller if ref is not None else None, model, gains, dt, integrator)

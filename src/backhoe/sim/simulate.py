@@ -30,17 +30,17 @@ __all__ = ["SimulationResult", "Outcomes", "simulate", "INTEGRATORS", "end_stop_
 
 def simulate(
     machine,
-    cycle=None,
+    cycle,
+    *,
     controller="computed-torque",
     soil=None,
     dt: float = 1e-3,
     integrator: str = "rk4",
-    *,
     gains: dict | None = None,
     model=None,
     noise: float = 0.0,
     seed: int = 0,
-    soil_model: str = "mckyes",
+    soil_model: str | None = None,
     terrain=None,
     q0=None,
     qd0=None,
@@ -61,53 +61,73 @@ def simulate(
     ----------
     machine : Machine
         The plant.
-    cycle : str, path or Cycle, or None
+    cycle : str, path, Cycle or None
         The reference motion (sampled at `dt`); None for a passive run from (q0, qd0) over
         `duration` with zero actuator torque.
     controller : {"computed-torque", "pd-gravity", "cylinder-pid"}, a callable, or None
         None (or a passive run) applies no actuator torque. A callable gets (t, q, qd, ref) with
-        (B, n) arrays and returns (B, n) torques.
-    soil : Soil, preset name, a list of them, or None
-        With `terrain`: the soil force along the path and the payload it leaves in the bucket.
-        A list gives one soil per rollout (a Monte Carlo over soils; its length sets B).
+        (B, n) arrays and returns (B, n) torques [N m].
+    soil : Ground, Soil, preset name, a list of soils, or None
+        The ground dug in (:class:`backhoe.soil.Ground`: soil, terrain and model in one value),
+        or a soil with `terrain` (and `soil_model`) beside it: the soil force along the path and
+        the payload it leaves in the bucket. A list gives one soil per rollout (a Monte Carlo
+        over soils; its length sets B).
     dt : float
         Control and output step [s].
     integrator : {"rk4", "solve_ivp"}
-    gains : dict, optional
+        Fixed-step RK4 with the controller held per step, or scipy's adaptive DOP853.
+    gains : dict or None
         Controller gains (see :mod:`backhoe.control`): one value, one per joint, or a (B, n)
         array of one row per rollout (a Monte Carlo over gains; B must agree with q0's and the
-        soils').
-    model : Machine, optional
-        The machine the controller believes in (model mismatch); default the plant.
+        soils'); None derives them from the machine's inertia (docs/simulation.md).
+    model : Machine or None
+        The machine the controller believes in (model mismatch); None is the plant.
     noise : float
-        Standard deviation of measurement noise on q [rad] and qd [rad/s] seen by the controller.
-    q0, qd0 : array_like (n,) or (B, n)
-        Initial state (default: the cycle's start at rest), shared by every rollout when (n,).
-    force_limits, end_stops : bool
-        Switch the relief-pressure limits and the stroke end-stops.
+        Standard deviation of measurement noise on q [rad] and qd [rad/s] seen by the
+        controller.
+    seed : int
+        Seed of the noise generator, >= 0.
+    soil_model : {"mckyes", "balovnev", "zelenin", "constant"} or None
+        Beside a bare soil: the soil-force model; None is "mckyes". Refused with a Ground.
+    terrain : Terrain, str or None
+        Beside a bare soil: the ground surface, ``'flat:H'`` or ``'profile:x0,y0,...'`` in the
+        digging plane [m]. Refused with a Ground.
+    q0 : array_like, shape (n,) or (B, n)
+        Initial joint angles [rad] (default: the cycle's start), shared by every rollout when
+        (n,).
+    qd0 : array_like, shape (n,) or (B, n)
+        Initial joint rates [rad/s] (default: rest).
+    duration : float or None
+        Length of a passive run [s]; a controlled run lasts its cycle.
+    force_limits : bool
+        Hold each cylinder's force within its capacities at relief pressure.
+    end_stops : bool
+        Spring-dampers past the ends of the stroke-limited joint ranges.
+    hold : bool
+        rk4 only: True holds the controller's torque over each step (a digital controller at
+        1/dt); False evaluates it at every Runge-Kutta stage against the interpolated reference
+        (a continuous controller, as with solve_ivp).
+    cycle_loads : bool
+        Apply each cycle segment's constant resistive force (`load` in the cycle file) when no
+        soil is given; False simulates the motion without any tip load.
     fast : bool or None
         Use the compiled kernel (numba, ``pip install backhoe[fast]``) for rk4 with
         ``hold=True``, a named computed-torque or PD-gravity controller and no noise, with or
         without soil (any model) or cycle loads (a batch's rollouts on one thread per core):
         the same numbers (to ~1e-12 rad; with McKyes soil to the sensitivity of the cut's
-        on/off switching, ~1e-8 rad), hundreds to thousands of times faster. None uses it when those
-        conditions hold and numba is installed; False never; True requires it.
-    cycle_loads : bool
-        Apply each cycle segment's constant resistive force (`load` in the cycle file) when no soil
-        model is given; False simulates the motion without any tip load.
-    hold : bool
-        rk4 only: True holds the controller's torque over each step (a digital controller at
-        1/dt); False evaluates it at every Runge-Kutta stage against the interpolated reference
-        (a continuous controller, as with solve_ivp).
+        on/off switching, ~1e-8 rad). None uses it when those conditions hold and numba is
+        installed; False never; True requires it.
     oversample : int
         A continuous controller follows the reference sampled `oversample` times finer than `dt`
         and interpolated (cubic Hermite), which resolves the acceleration jumps at the ends of
         cubic and trapezoid profiles.
-    rtol, atol : float
-        solve_ivp tolerances.
+    rtol : float
+        solve_ivp's relative tolerance [-], > 0.
+    atol : float
+        solve_ivp's absolute tolerance [rad, rad/s], > 0.
     tracking_tolerance : float
-        [rad] the largest |q_ref - q| (any joint, any time) a controlled run may show and still
-        succeed; default TRACKING_TOLERANCE = 1 deg.
+        The largest |q_ref - q| (any joint, any time) a controlled run may show and still
+        succeed [rad]; default TRACKING_TOLERANCE = 1 deg.
 
     Returns
     -------

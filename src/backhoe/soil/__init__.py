@@ -4,6 +4,7 @@ See docs/soil.md for the formulas, their sources and the sign conventions. ``sta
 batches several soils into one Soil of arrays, evaluated by one ``soil_force`` call.
 """
 
+from backhoe.soil.ground import Ground, ground_of
 from backhoe.soil.models import (
     MODELS,
     BucketGeometry,
@@ -18,6 +19,8 @@ from backhoe.soil.models import (
 from backhoe.soil.presets import load_soil, soil_from_dict, soil_names
 
 __all__ = [
+    "Ground",
+    "ground_of",
     "MODELS",
     "BucketGeometry",
     "ConstantResistance",
