@@ -11,8 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from backhoe.errors import InputError
+from backhoe.model.loads import ResistiveForce
 from backhoe.soil.interaction import Terrain, parse_terrain
-from backhoe.soil.models import MODELS, Soil
+from backhoe.soil.models import MODELS, ConstantResistance, Soil
 from backhoe.soil.presets import load_soil
 
 __all__ = ["Ground", "ground_of"]
@@ -26,9 +27,9 @@ class Ground:
 
     Parameters
     ----------
-    soil : Soil, str, or a list of them
-        A soil, a soil preset name or TOML file; a list gives one soil per rollout (simulate's
-        Monte Carlo over soils).
+    soil : Soil, str, ResistiveForce, or a list of them
+        A soil, a soil preset name or TOML file (a ResistiveForce for the "constant" model); a
+        list gives one soil per rollout (simulate's Monte Carlo over soils).
     terrain : Terrain or str
         The ground surface in the digging plane: a Terrain, ``'flat:H'`` or
         ``'profile:x0,y0,...'`` [m].
@@ -55,9 +56,10 @@ class Ground:
             raise InputError("`soil` is an empty list; give one soil per rollout, or one soil")
         loaded = [load_soil(s) if isinstance(s, str) else s for s in soils]
         for s in loaded:
-            if not isinstance(s, Soil):
+            if not isinstance(s, Soil | ResistiveForce | ConstantResistance):
                 raise InputError(
-                    f"`soil` must be a Soil, a preset name or a soil file; got {type(s).__name__}"
+                    "`soil` must be a Soil, a preset name, a soil file or (model 'constant') a "
+                    f"ResistiveForce; got {type(s).__name__}"
                 )
         value = loaded if isinstance(self.soil, list | tuple) else loaded[0]
         object.__setattr__(self, "soil", value)
