@@ -113,15 +113,17 @@ def _first_true(mask, t):
     return np.where(mask.any(axis=1), t[i] if t.size else np.nan, np.nan)
 
 
-def outcomes_of(rec, run, t, energy) -> Outcomes:
-    """The checks of a recording (rollout-major arrays cut to its N samples)."""
+def outcomes_of(rec, run, t) -> Outcomes:
+    """The checks of a recording (rollout-major arrays cut to its N samples). The energy is not
+    among them: it is a function of q and qd, which are checked, and costs more than the run
+    (it is computed on first use)."""
     N = rec.N
     with np.errstate(all="ignore"):
         arrays = [rec.q, rec.qd, rec.qdd, rec.tau, rec.cmd, rec.F] + (
             [rec.f] if rec.f is not None else []
         )
         finite = np.stack([np.isfinite(a[:, :N]).reshape(run.B, -1).all(axis=1) for a in arrays])
-        integration = rec.ok & finite.all(axis=0) & np.isfinite(energy).reshape(run.B, -1).all(1)
+        integration = rec.ok & finite.all(axis=0)
         q = rec.q[:, :N]
         err_max, exceeded, track = None, np.full(run.B, np.nan), None
         if run.ref is not None:

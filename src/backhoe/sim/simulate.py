@@ -182,8 +182,5 @@ def _result(run, rec) -> SimulationResult:
         _machine=run.machine, end_stop_events=rec.events, success=bool(rec.ok.all()),
         message=rec.message,
     )  # fmt: skip
-    energy = result.energy
-    out = outcomes_of(rec, run, result.t, energy)
-    final = dataclasses.replace(result, success=bool(np.all(out.success)), outcomes=out)
-    final.__dict__["energy"] = energy  # computed once (a cached property)
-    return final
+    out = outcomes_of(rec, run, result.t)
+    return dataclasses.replace(result, success=bool(np.all(out.success)), outcomes=out)
