@@ -76,7 +76,7 @@ def test_fuzz_sample_count_is_capped(mini, dt, duration):
 
 
 @FUZZ
-@given(dt=st.floats(1e-12, 2e-6))
+@given(dt=st.floats(1e-12, 4e-7))  # paper-dig is 10.3 s: over MAX_SAMPLES = 2e7 below 5e-7 s
 def test_fuzz_cycle_sample_count_is_capped(mini, dt):
     with pytest.raises(backhoe.BackhoeError, match="limit"):
         backhoe.simulate(mini, "paper-dig", dt=dt)
@@ -218,7 +218,7 @@ def test_cli_huge_rate_is_exit_2(capsys):
 
 
 @FUZZ
-@given(duration=st.floats(3e3, 1e300), rate=st.floats(1e-300, 1e-6))
+@given(duration=st.floats(3e4, 1e300), rate=st.floats(1e-300, 1e-6))  # 3e4 s at 1 ms: 3e7 > MAX_SAMPLES
 def test_fuzz_huge_segments_are_capped(mini, duration, rate):
     """A segment of a huge duration, or one timed by a tiny rate limit, is refused before the
     cycle is sampled (cycle_duration_bound), at the default dt = 1 ms."""

@@ -4,7 +4,8 @@ rollouts, the plant, the controller in its loop, and which runner to use.
 Limits on the size of a run (checked before anything is sampled or allocated):
 
 * ``MAX_SAMPLES``: output samples times rollouts, and samples of the finer reference a
-  continuous controller follows (``oversample`` per output step); about 0.4 GB of outputs.
+  continuous controller follows (``oversample`` per output step); about 4 GB of outputs for
+  the 3-DOF machine, a sixth of this 24 GB machine, and room for a 1000-rollout Monte Carlo.
 * ``MAX_ANGLE``, ``MAX_RATE``: |q0| and |qd0| beyond 1e3 rad and rad/s are refused as units
   errors (such a start only blows up).
 * ``MAX_NUMPY_STEPS``: steps per rollout on the numpy path (about 2 ms each, so a few minutes);
@@ -36,7 +37,7 @@ __all__ = ["Run", "prepare", "INTEGRATORS", "MAX_SAMPLES", "MAX_NUMPY_STEPS",
            "TRACKING_TOLERANCE", "MAX_GAINS_BYTES", "cycle_duration_bound", "real"]  # fmt: skip
 
 INTEGRATORS = ("rk4", "solve_ivp")
-MAX_SAMPLES = 2_000_000
+MAX_SAMPLES = 20_000_000  # a 1000-rollout Monte Carlo of paper-dig at 1 ms is 1.03e7
 MAX_NUMPY_STEPS = 100_000
 MAX_ANGLE = 1e3  # rad: |q0| beyond it is a units error
 MAX_RATE = 1e3  # rad/s: |qd0| beyond it is a units error (hydraulic joints turn at ~1 rad/s)
