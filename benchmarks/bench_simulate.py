@@ -9,11 +9,11 @@ Three parts, measured in one run (see benchmarks/SIMULATE.md for what each row a
 
 1. Single run. The cycle (default ``paper-dig``, without its constant tip load) at 1/dt (1 kHz)
    under the computed-torque law ``tau = M(q) (qdd_ref + kd (qd_ref - qd) + kp (q_ref - q)) +
-   h(q, qd)`` with backhoe's default gains (kp = 100 1/s^2, kd = 20 1/s), the torque computed
+   h(q, qd)`` with the gains kp = 100 1/s^2, kd = 20 1/s (passed to backhoe explicitly), the torque computed
    once per step from the state at its start and held over it (a digital controller at 1/dt):
 
-   * ``backhoe.simulate(machine, cycle, "computed-torque", dt, "rk4", hold=True,
-     cycle_loads=False, fast=True)`` (the compiled numba kernel; force limits and end-stops on,
+   * ``backhoe.simulate(machine, cycle, controller="computed-torque", dt=dt, hold=True,
+     cycle_loads=False, fast=True, gains={"kp": 100, "kd": 20})`` (the compiled numba kernel; force limits and end-stops on,
      and the run checks that neither acts, so the plant is the bare rigid body the other engines
      simulate), timed end to end, best of ``--repeats``; the first call, which compiles the
      kernel, is timed and printed separately;
@@ -63,7 +63,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import reference_models as rm  # noqa: E402
 from machine_info import cpu_model, usable_cpus  # noqa: E402
 
-KP, KD = 100.0, 20.0  # backhoe's computed-torque defaults (backhoe.control)
+KP, KD = 100.0, 20.0  # the engines' law; backhoe is given the same gains explicitly
 LIMIT_TOL = 1e-6  # N m: |tau - tau_command| above this counts as a force limit acting
 
 
@@ -261,7 +261,7 @@ def single_run(args, machine, dt, t_first):
     def run():
         return backhoe.simulate(
             machine, args.cycle, controller="computed-torque", dt=dt, integrator="rk4", hold=True,
-            cycle_loads=False, fast=True,
+            cycle_loads=False, fast=True, gains={"kp": KP, "kd": KD},
         )  # fmt: skip
 
     res, t_bh, runs = best_of(run, args.repeats, cheap=np.inf)
@@ -349,7 +349,7 @@ def gains_mc(args, machine, dt, res_single):
         limited = int(np.sum(np.max(np.abs(r.tau - r.tau_command), axis=(1, 2)) > LIMIT_TOL))
         stops = int(np.sum(stroke_margin(machine, r.q) < 0))
         diff = nested.compare(r.q)
-        ok = "" if r.success else f"  FAILED: {r.message}"
+        ok = "" if np.all(r.outcomes.integration_ok) else f"  INTEGRATION FAILED: {r.message}"
         print(
             f"{B:>5} {sec:>8.3f} {sec / B * 1e3:>10.2f} {B / sec:>10.1f} {T / sec:>9.1f} "
             f"{B * T / sec:>11.0f} {spread(err, '.2e'):>40} {limited:>7} {stops:>5} "
@@ -361,7 +361,7 @@ def gains_mc(args, machine, dt, res_single):
     print()
     if res_single is not None and args.gain_scale == 1.0:
         d0 = float(np.max(np.abs(r.q[0] - res_single.q)))
-        print(f"rollout 0 (default gains) of B = {Bmax} vs the single run: max|dq| = {d0:.1e} rad")
+        print(f"rollout 0 (kp = 100, kd = 20) of B = {Bmax} vs the single run: max|dq| = {d0:.1e} rad")
     for j in checks[1:]:
         s = backhoe.simulate(
             machine, cyc, controller="computed-torque", dt=dt, cycle_loads=False, fast=True,
@@ -466,7 +466,7 @@ def soil_mc(args, machine):
         full_n = int(np.sum(V >= cap * (1 - 1e-9)))
         err = np.max(np.abs(r.q_ref - r.q), axis=(1, 2))
         diff = nested.compare(r.q)
-        ok = "" if r.success else f"  FAILED: {r.message}"
+        ok = "" if np.all(r.outcomes.integration_ok) else f"  INTEGRATION FAILED: {r.message}"  # soil runs leave the path (no soil model in the controller)
         print(
             f"{B:>4} {sec:>8.2f} {sec / (N - 1) * 1e3:>8.2f} {B / sec:>10.3f} {T / sec:>9.3f} "
             f"{B * T / sec:>11.2f} {spread(F / 1e3, '.2f'):>33} {spread(V * 1e3, '.1f'):>31} "
