@@ -114,7 +114,9 @@ def wedge_force(soil, d, w, alpha, beta, q):
     r_dir = math.cos(phi) * n_fail - math.sin(phi) * up_fail
     rhs = -(np.array([0.0, -W]) - A * up_blade - C * up_fail)
     P, R = np.linalg.solve(np.column_stack([p_dir, r_dir]), rhs)
-    return P
+    # on the tool: the reaction to P, and the adhesion (the soil drags the face up along itself)
+    tool = -P * p_dir + A * up_blade
+    return P, -tool[0], tool[1]  # P; horizontal resistance (backwards), vertical (up)
 
 
 @pytest.mark.parametrize(
@@ -125,11 +127,29 @@ def test_fee_equals_independent_wedge_balance_minimised_by_brute_force(soil, alp
     d, w, alpha = 0.3, 0.6, RAD(alpha_deg)
     # the wedge is statically admissible only while beta + phi + alpha + delta < pi (D > 0)
     betas = np.linspace(RAD(5), min(RAD(85), math.pi - alpha - soil.delta - soil.phi - 1e-3), 16001)
-    forces = np.array([wedge_force(soil, d, w, alpha, b, q) for b in betas])
+    forces = np.array([wedge_force(soil, d, w, alpha, b, q)[0] for b in betas])
     k = np.argmin(forces)
     r = soil_force("mckyes", soil, d, w, alpha, surcharge=q)
-    assert r.force == pytest.approx(forces[k], rel=1e-6)
+    assert sum(r.terms.values()) == pytest.approx(forces[k], rel=1e-6)  # the FEE's F
     assert r.failure_angle == pytest.approx(betas[k], abs=2 * (betas[1] - betas[0]))
+    # the tool's components, adhesion included (0 for LOAM; 5 kPa in the third case)
+    _, h, v = wedge_force(soil, d, w, alpha, r.failure_angle, q)
+    assert r.horizontal == pytest.approx(h, rel=1e-9)
+    assert r.vertical == pytest.approx(v, rel=1e-9)
+    assert r.force == pytest.approx(math.hypot(h, v), rel=1e-9)
+
+
+@pytest.mark.parametrize("alpha_deg, low", [(30, 0.45), (45, 0.24)])
+def test_fee_adhesion_enters_the_horizontal_force(alpha_deg, low):
+    """With c_a = 10 kPa the adhesion force along the blade adds c_a w d cot(alpha) to H: leaving
+    it out makes H about 45 % low at 30 deg rake and 24 % low at 45 deg (issue 11's figures, for
+    this soil: gamma 15 kN/m^3, c 20 kPa, c_a 10 kPa, phi 20 deg, delta 10 deg, d 0.2 m)."""
+    soil = Soil(15e3, 20e3, 10e3, RAD(20), RAD(10))
+    d, w, alpha = 0.2, 0.6, RAD(alpha_deg)
+    r = soil_force("mckyes", soil, d, w, alpha)
+    without = sum(r.terms.values()) * math.sin(alpha + soil.delta)
+    assert r.horizontal - without == pytest.approx(soil.c_a * w * d / math.tan(alpha), rel=1e-12)
+    assert 1 - without / r.horizontal == pytest.approx(low, abs=0.03)
 
 
 def test_fee_beta_is_a_minimum():

@@ -775,9 +775,14 @@ def _soil_force(
             "adhesion": z * w * p.c_a * d_eff * n["N_a"],
             "surcharge": z * w * q * d_eff * n["N_q"],
         }
-        F = sum(terms.values())
+        F = sum(terms.values())  # the FEE's resultant at delta to the blade normal, without C_a
         beta = np.where(cutting, beta, np.nan)
-        return _result(model, F * np.sin(ad), -F * np.cos(ad), beta, terms, force=F, shape=shape)
+        # the adhesion force C_a = c_a w d / sin(alpha) acts on the blade along its face, the way
+        # the soil slides (up the face): c_a w d cot(alpha) backwards and c_a w d upwards
+        along = z * w * p.c_a * d_eff
+        h = F * np.sin(ad) + along / np.tan(a)
+        v = -F * np.cos(ad) + along
+        return _result(model, h, v, beta, terms, shape=shape)
 
     if model == "balovnev":
         if bucket is None:

@@ -179,7 +179,8 @@ def cutting_force(P, d, alpha, q, warm):
         F = w * g * d**2 * ((cot_a + cot_b) / (2.0 * D)) + w * c * d * ((1.0 + cot_b * cot_bp) / D)
         F = F + w * P[_CA] * d * ((1.0 - cot_a * cot_bp) / D)
         F = F + w * q * d * ((cot_a + cot_b) / D)
-        return F * math.sin(ad), -F * math.cos(ad), beta
+        along = w * P[_CA] * d  # the adhesion force along the blade (soil.models)
+        return F * math.sin(ad) + along * cot_a, -F * math.cos(ad) + along, beta
     cot_ad = math.cos(ad) / math.sin(ad)
     if model == BALOVNEV:
         ka = (1 - math.sin(ph)) / (1 + math.sin(ph))
