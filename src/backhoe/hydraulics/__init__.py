@@ -8,44 +8,8 @@ Cylinder arrays are ordered (boom, arm, bucket). The same names are re-exported 
 :mod:`backhoe`.
 """
 
-from backhoe.hydraulics.api import (
-    CylinderState,
-    cylinder_accelerations,
-    cylinder_forces,
-    cylinder_jacobian,
-    cylinder_lengths,
-    cylinder_rates,
-    cylinder_state,
-    joint_accelerations_from_cylinders,
-    joint_angles_from_cylinders,
-    joint_limits,
-    joint_rates_from_cylinders,
-)
-from backhoe.hydraulics.ratings import (
-    KINDS,
-    STANDARDS,
-    DiggingForce,
-    digging_force,
-    max_digging_force,
-    positioned_digging_force,
-)
+from backhoe.hydraulics import api, ratings
+from backhoe.hydraulics.api import *  # noqa: F403
+from backhoe.hydraulics.ratings import *  # noqa: F403
 
-__all__ = [
-    "cylinder_lengths",
-    "cylinder_jacobian",
-    "cylinder_rates",
-    "cylinder_accelerations",
-    "joint_rates_from_cylinders",
-    "joint_accelerations_from_cylinders",
-    "joint_angles_from_cylinders",
-    "joint_limits",
-    "cylinder_forces",
-    "cylinder_state",
-    "CylinderState",
-    "DiggingForce",
-    "digging_force",
-    "max_digging_force",
-    "positioned_digging_force",
-    "STANDARDS",
-    "KINDS",
-]
+__all__ = [*api.__all__, *ratings.__all__]
