@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +24,7 @@ from backhoe.cli.common import floats, out_dir, progress
 from backhoe.control import CONTROLLERS
 from backhoe.errors import InputError
 from backhoe.machines import load_machine
+from backhoe.model.files import read_toml_path
 from backhoe.report import simulation as simreport
 from backhoe.sim.setup import (
     MAX_GAINS_BYTES,
@@ -138,22 +138,9 @@ def _vector(name, values, n, machine, scale=1.0):
 
 
 def _gains_file(path) -> dict:
-
     p = Path(path)
-    try:
-        if not p.is_file():
-            raise InputError(f"`--gains` {str(p)!r} is not a regular file (a TOML file of gains)")
-        with p.open("rb") as fh:
-            raw = fh.read(MAX_GAINS_BYTES + 1)
-        if len(raw) > MAX_GAINS_BYTES:
-            raise InputError(f"`--gains` file {str(p)!r} is over {MAX_GAINS_BYTES} bytes")
-        data = tomllib.loads(raw.decode("utf-8"))
-    except OSError as err:
-        raise InputError(f"`--gains` file {str(p)!r} cannot be read ({err.strerror})") from None
-    except UnicodeDecodeError:
-        raise InputError(f"`--gains` file {str(p)!r} is not UTF-8 text") from None
-    except tomllib.TOMLDecodeError as err:
-        raise InputError(f"`--gains` file {str(p)!r} is not valid TOML ({err})") from None
+    data = read_toml_path(p, source=f"`--gains` file {str(p)!r}", kind="gains", error=InputError,
+                          limit=MAX_GAINS_BYTES)  # fmt: skip
     unknown = sorted(set(data) - set(_GAIN_KEYS))
     if unknown:
         raise InputError(

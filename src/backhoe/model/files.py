@@ -16,7 +16,7 @@ from pathlib import Path
 
 from backhoe.errors import short_path, short_repr
 
-__all__ = ["MAX_TOML_BYTES", "preset_folder", "names_in", "read_toml"]
+__all__ = ["MAX_TOML_BYTES", "preset_folder", "names_in", "read_toml", "read_toml_path"]
 
 # the largest built-in file is a few kB; 1 MiB leaves room for long commented files and keeps
 # a mistaken path (a log, an image) from being parsed at all
@@ -35,29 +35,26 @@ def names_in(folder) -> list[str]:
     )
 
 
-def _read_path(path: Path, source: str, kind: str, builtin: str, names, error) -> str:
-    """The text of a regular UTF-8 file of at most MAX_TOML_BYTES, or `error`."""
+def _read_path(path: Path, source: str, kind: str, missing: str, error, limit: int) -> str:
+    """The text of a regular UTF-8 file of at most `limit` bytes, or `error` (`missing` when
+    there is no such file)."""
     try:
         info = os.stat(path)
     except FileNotFoundError:
-        raise error(
-            f"{kind} '{source}' is neither a {builtin} ({', '.join(names)}) nor an existing file"
-        ) from None
+        raise error(missing) from None
     except (OSError, ValueError) as err:  # ENAMETOOLONG, ELOOP, EACCES, an embedded NUL
         raise error(f"{source}: cannot be read ({_reason(err)})") from None
     if not stat.S_ISREG(info.st_mode):
         raise error(f"{source}: expected a regular {kind} file; got a {_file_type(info.st_mode)}")
-    if info.st_size > MAX_TOML_BYTES:
-        raise error(
-            f"{source}: {info.st_size} bytes; a {kind} file must be at most {MAX_TOML_BYTES} bytes"
-        )
+    if info.st_size > limit:
+        raise error(f"{source}: {info.st_size} bytes; a {kind} file must be at most {limit} bytes")
     try:
         with open(path, "rb") as fh:
-            raw = fh.read(MAX_TOML_BYTES + 1)  # the file may grow after stat
+            raw = fh.read(limit + 1)  # the file may grow after stat
     except OSError as err:
         raise error(f"{source}: cannot be read ({_reason(err)})") from None
-    if len(raw) > MAX_TOML_BYTES:
-        raise error(f"{source}: a {kind} file must be at most {MAX_TOML_BYTES} bytes")
+    if len(raw) > limit:
+        raise error(f"{source}: a {kind} file must be at most {limit} bytes")
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as err:
@@ -91,9 +88,23 @@ def read_toml(name_or_path, folder, *, kind: str, builtin: str, label: str, erro
         raw = folder.joinpath(f"{name_or_path}.toml").read_text(encoding="utf-8")
     else:
         source = short_path(os.fspath(name_or_path)) or "''"
-        raw = _read_path(Path(name_or_path), source, kind, builtin, names, error)
+        missing = (
+            f"{kind} '{source}' is neither a {builtin} ({', '.join(names)}) nor an existing file"
+        )
+        raw = _read_path(Path(name_or_path), source, kind, missing, error, MAX_TOML_BYTES)
+    return _parse(raw, source, error), source
+
+
+def read_toml_path(path, *, source: str, kind: str, error, limit: int = MAX_TOML_BYTES) -> dict:
+    """The table of a TOML file at `path` (no built-ins), checked as :func:`read_toml` checks a
+    path; `source` names it in the messages, `limit` caps its size [bytes]."""
+    raw = _read_path(Path(path), source, kind, f"{source}: no such file", error, limit)
+    return _parse(raw, source, error)
+
+
+def _parse(raw: str, source: str, error) -> dict:
     try:
-        return tomllib.loads(raw), source
+        return tomllib.loads(raw)
     except tomllib.TOMLDecodeError as err:
         raise error(f"{source}: not valid TOML ({short_repr(str(err), 120)[1:-1]})") from None
     except RecursionError:
