@@ -64,6 +64,13 @@ class SimulationResult:
     payload_volume [m^3]; energy: kinetic plus potential [J]; end_stop_events: (time [s],
     cylinder name, "min"/"max") from solve_ivp; success: every check of ``outcomes`` holds
     (all rollouts); message: the integrator's; outcomes: :class:`Outcomes`.
+
+    With actuation="hydraulic" (else None): pressure (N, 3, 2) chamber pressures [Pa gauge],
+    cap then rod, per cylinder (boom, arm, bucket); spool (N, 3) spool positions [-1..1];
+    spool_command (N, 3) [-1..1]; pump_pressure (N,) [Pa]; pump_flow (N,) [m^3/s] delivered;
+    relief_flow (N, 3) port-relief flow per cylinder [m^3/s]; power (N, 12) the power flows [W]
+    (backhoe.sim.kernel.hydraulic.POWER_NAMES); energy_audit (the balance, [J]). tau is then the
+    cylinders' torque and tau_command equals it (the command is the spools).
     """
 
     t: np.ndarray
@@ -82,6 +89,24 @@ class SimulationResult:
     success: bool
     message: str
     outcomes: Outcomes | None = None
+    actuation: str = "torque"
+    pressure: np.ndarray | None = None
+    spool: np.ndarray | None = None
+    spool_command: np.ndarray | None = None
+    pump_pressure: np.ndarray | None = None
+    pump_flow: np.ndarray | None = None
+    relief_flow: np.ndarray | None = None
+    power: np.ndarray | None = None
+    _audit: object = field(default=None, repr=False)
+
+    @functools.cached_property
+    def energy_audit(self) -> dict | list | None:
+        """actuation="hydraulic": the energy audit [J] (backhoe.sim.hydraulic.ENERGY_TERMS:
+        pump shaft energy and where it went: pump losses, throttling in the valves, reliefs,
+        make-up checks and cavitation, leakage, oil compression, cylinder and joint friction,
+        end-stops, work on the soil or tip load, the machine's mechanical energy, and the
+        residual that closes the balance), a list of them when batched; None otherwise."""
+        return None if self._audit is None else self._audit(self)
 
     @functools.cached_property
     def energy(self) -> np.ndarray:
@@ -113,7 +138,7 @@ def _first_true(mask, t):
     return np.where(mask.any(axis=1), t[i] if t.size else np.nan, np.nan)
 
 
-def outcomes_of(rec, run, t) -> Outcomes:
+def outcomes_of(rec, run, t, acted=None) -> Outcomes:
     """The checks of a recording (rollout-major arrays cut to its N samples). The energy is not
     among them: it is a function of q and qd, which are checked, and costs more than the run
     (it is computed on first use)."""
@@ -135,7 +160,9 @@ def outcomes_of(rec, run, t) -> Outcomes:
         share_f, force = None, None
         if rec.f is not None:
             k = run.n - 3
-            if run.force_limits:
+            if acted is not None:  # the hydraulic run: a relief passed flow
+                acted = acted[:, :N]
+            elif run.force_limits:
                 cmd, tau = rec.cmd[:, :N, k:], rec.tau[:, :N, k:]
                 acted = np.abs(tau - cmd) > 1e-9 * (np.abs(cmd) + 1.0)
             else:

@@ -35,7 +35,8 @@ from backhoe.soil.ground import ground_of
 from backhoe.soil.interaction import MOBILISATION_DISTANCE
 
 __all__ = ["Run", "prepare", "INTEGRATORS", "MAX_SAMPLES", "MAX_NUMPY_STEPS",
-           "TRACKING_TOLERANCE", "MAX_GAINS_BYTES", "cycle_duration_bound", "real"]  # fmt: skip
+           "TRACKING_TOLERANCE", "MAX_GAINS_BYTES", "cycle_duration_bound", "real", "time_grid",
+           "check_size"]  # fmt: skip
 
 INTEGRATORS = ("rk4", "solve_ivp")
 MAX_SAMPLES = 20_000_000  # a 1000-rollout Monte Carlo of paper-dig at 1 ms is 1.03e7
@@ -89,7 +90,7 @@ def cycle_duration_bound(machine, cycle) -> float:
     return total
 
 
-def _check_size(what, samples, limit, fix):
+def check_size(what, samples, limit, fix):
     if samples > limit:
         raise InputError(f"{what} asks for {samples:.3g} samples; the limit is {limit:.3g}: {fix}")
 
@@ -170,7 +171,7 @@ def _state(name, value, bound, unit):
     return value
 
 
-def _time_grid(machine, cycle, controller, dt, duration, integrator, hold, oversample):
+def time_grid(machine, cycle, controller, dt, duration, integrator, hold, oversample):
     """(Reference or None, t_grid); the sample counts checked before sampling."""
     continuous = integrator == "solve_ivp" or not hold
     if cycle is None:
@@ -180,16 +181,16 @@ def _time_grid(machine, cycle, controller, dt, duration, integrator, hold, overs
         if controller not in (None, "passive"):
             raise InputError("a run without a `cycle` is passive: set controller=None")
         steps = duration / dt
-        _check_size(f"`duration` {duration:g} s at `dt` {dt:g} s", steps, MAX_NUMPY_STEPS,
+        check_size(f"`duration` {duration:g} s at `dt` {dt:g} s", steps, MAX_NUMPY_STEPS,
                     "shorten the run or raise `dt`")  # fmt: skip
         steps = int(math.ceil(steps - 1e-9))
         return None, np.linspace(0.0, steps * dt, steps + 1)
     T = cycle_duration_bound(machine, cycle)
-    _check_size(f"the cycle ({T:.4g} s at most) at `dt` {dt:g} s", T / dt, MAX_SAMPLES,
+    check_size(f"the cycle ({T:.4g} s at most) at `dt` {dt:g} s", T / dt, MAX_SAMPLES,
                 "raise `dt` or shorten the cycle's segments")  # fmt: skip
     fine = None
     if continuous and controller not in (None, "passive"):
-        _check_size(f"the finer reference (`oversample` {oversample} per `dt`)",
+        check_size(f"the finer reference (`oversample` {oversample} per `dt`)",
                     T / dt * oversample, MAX_SAMPLES, "raise `dt` or lower `oversample`")  # fmt: skip
         fine = dt / oversample
     ref = Reference(machine, cycle, dt, fine_dt=fine)
@@ -271,7 +272,7 @@ def prepare(machine, cycle, controller, soil, dt, integrator, *, gains, model, n
             raise InputError(f"`{name}` must be True or False; got {flag!r}")
     if fast not in (None, True, False):
         raise InputError(f"`fast` must be None, True or False; got {fast!r}")
-    ref, t_grid = _time_grid(machine, cycle, controller, dt, duration, integrator, hold, oversample)
+    ref, t_grid = time_grid(machine, cycle, controller, dt, duration, integrator, hold, oversample)
     n = machine.n
     if q0 is None:
         if ref is None:
@@ -294,7 +295,7 @@ def prepare(machine, cycle, controller, soil, dt, integrator, *, gains, model, n
     B = q.shape[0]
     if ref is not None:
         ref.B = B
-        _check_size(f"{B} rollouts of {t_grid.size} samples", t_grid.size * B, MAX_SAMPLES,
+        check_size(f"{B} rollouts of {t_grid.size} samples", t_grid.size * B, MAX_SAMPLES,
                     "run fewer rollouts or raise `dt`")  # fmt: skip
     stop_omega = min(STOP_OMEGA, 0.5 / dt) if integrator == "rk4" else STOP_OMEGA
     x_m = MOBILISATION_DISTANCE if ground is None else ground.mobilisation_distance
@@ -314,6 +315,6 @@ def prepare(machine, cycle, controller, soil, dt, integrator, *, gains, model, n
     )  # fmt: skip
     run.use_fast = _compiled(run, noise, fast)
     if not run.use_fast and ref is not None and t_grid.size > MAX_NUMPY_STEPS:
-        _check_size(f"the cycle at `dt` {dt:g} s on the numpy path", t_grid.size,
+        check_size(f"the cycle at `dt` {dt:g} s on the numpy path", t_grid.size,
                     MAX_NUMPY_STEPS, "raise `dt` (the compiled kernel takes more)")  # fmt: skip
     return run

@@ -18,13 +18,17 @@ import dataclasses
 
 import numpy as np
 
+from backhoe.errors import InputError
+from backhoe.sim import hydraulic as hyd
 from backhoe.sim.ivp import run_ivp
 from backhoe.sim.plant import COULOMB_EPS, STOP_OMEGA, end_stop_stiffness
 from backhoe.sim.result import Outcomes, SimulationResult, outcomes_of
 from backhoe.sim.rk4 import run_rk4
 from backhoe.sim.setup import INTEGRATORS, TRACKING_TOLERANCE, prepare
 
-__all__ = ["SimulationResult", "Outcomes", "simulate", "INTEGRATORS", "end_stop_stiffness",
+ACTUATIONS = ("torque", "hydraulic")
+
+__all__ = ["SimulationResult", "Outcomes", "simulate", "INTEGRATORS", "ACTUATIONS", "end_stop_stiffness",
            "STOP_OMEGA", "COULOMB_EPS", "TRACKING_TOLERANCE"]  # fmt: skip
 
 
@@ -35,7 +39,7 @@ def simulate(
     controller="computed-torque",
     soil=None,
     dt: float = 1e-3,
-    integrator: str = "rk4",
+    integrator: str | None = None,
     gains: dict | None = None,
     model=None,
     noise: float = 0.0,
@@ -54,6 +58,8 @@ def simulate(
     rtol: float = 1e-8,
     atol: float = 1e-10,
     tracking_tolerance: float = TRACKING_TOLERANCE,
+    actuation: str = "torque",
+    pressure0=None,
 ) -> SimulationResult:
     """Simulate the machine following a cycle under a controller, or passively.
 
@@ -74,8 +80,10 @@ def simulate(
         over soils; its length sets B).
     dt : float
         Control and output step [s].
-    integrator : {"rk4", "solve_ivp"}
-        Fixed-step RK4 with the controller held per step, or scipy's adaptive DOP853.
+    integrator : {"rk4", "solve_ivp"}, "ros2" or None
+        Fixed-step RK4 with the controller held per step, or scipy's adaptive DOP853; with
+        actuation="hydraulic", "ros2" (the fixed-step Rosenbrock-W method, compiled when numba is
+        installed) or "solve_ivp" (scipy's implicit Radau). None: "rk4", or "ros2" when hydraulic.
     gains : dict or None
         Controller gains (see :mod:`backhoe.control`): one value, one per joint, or a (B, n)
         array of one row per rollout (a Monte Carlo over gains; B must agree with q0's and the
@@ -127,6 +135,15 @@ def simulate(
     tracking_tolerance : float
         The largest |q_ref - q| (any joint, any time) a controlled run may show and still
         succeed [rad]; default TRACKING_TOLERANCE = 1 deg.
+    actuation : {"torque", "hydraulic"}
+        "torque": ideal joint torques clipped at the relief-pressure forces (the controllers
+        above). "hydraulic": the machine's [circuit] drives the cylinders (backhoe.sim.hydraulic);
+        `controller` is then "valve-servo" (with `gains` kp [1/s], kv [1/(m/s)]), a spool log
+        (a SpoolLog or a .toml/.csv path), a callable (t, q, qd, ref) -> (B, 3) spool positions
+        in [-1, 1], or None (every spool held at zero); `fast` does not apply.
+    pressure0 : {"static", "tank"}, array_like of shape (3, 2), or None
+        actuation="hydraulic": the chamber pressures at the start [Pa gauge], cap then rod per
+        cylinder; "static" (None) holds the start pose against gravity, "tank" is zero gauge.
 
     Returns
     -------
@@ -139,6 +156,18 @@ def simulate(
         arguments raise :class:`~backhoe.errors.InputError`, also when the run would exceed
         ``backhoe.sim.setup.MAX_SAMPLES`` (or ``MAX_NUMPY_STEPS`` off the compiled kernel).
     """
+    if actuation not in ACTUATIONS:
+        raise InputError(f"`actuation` must be one of {ACTUATIONS}; got {actuation!r}")
+    if actuation == "hydraulic":
+        return _hydraulic(machine, cycle, controller, soil, dt, integrator, gains=gains,
+                          soil_model=soil_model, terrain=terrain, q0=q0, qd0=qd0,
+                          duration=duration, end_stops=end_stops, hold=hold,
+                          cycle_loads=cycle_loads, oversample=oversample, rtol=rtol, atol=atol,
+                          tracking_tolerance=tracking_tolerance, pressure0=pressure0,
+                          force_limits=force_limits, model=model, noise=noise, fast=fast)  # fmt: skip
+    if pressure0 is not None:
+        raise InputError('`pressure0` is for actuation="hydraulic"')
+    integrator = "rk4" if integrator is None else integrator
     run = prepare(
         machine, cycle, controller, soil, dt, integrator, gains=gains, model=model, noise=noise,
         seed=seed, soil_model=soil_model, terrain=terrain, q0=q0, qd0=qd0, duration=duration,
@@ -183,3 +212,17 @@ def _result(run, rec) -> SimulationResult:
     )  # fmt: skip
     out = outcomes_of(rec, run, result.t)
     return dataclasses.replace(result, success=bool(np.all(out.success)), outcomes=out)
+
+
+def _hydraulic(machine, cycle, controller, soil, dt, integrator, *, model, noise, fast, **kw):
+    """simulate(actuation="hydraulic"): the circuit drives the cylinders."""
+    if model is not None:
+        raise InputError("`model` is for the torque controllers; the valve servo uses none")
+    if noise:
+        raise InputError('`noise` is not modelled with actuation="hydraulic"')
+    if fast:
+        raise InputError('`fast` is for actuation="torque" (the hydraulic run picks its kernel)')
+    run = hyd.prepare_hydraulic(machine, cycle, controller, soil, dt, integrator, **kw)
+    with np.errstate(all="ignore"):
+        rec = hyd.run_hydraulic(run)
+    return hyd.hydraulic_result(run, rec)

@@ -16,23 +16,26 @@ import numpy as np
 from backhoe.hydraulics.api import cylinder_jacobian, joint_limits
 from backhoe.sim.kernel.soil import jitable
 
-__all__ = ["moment_arms", "geometry", "arm_min"]
+__all__ = ["moment_arms", "cylinder_state", "geometry", "arm_min"]
 
 
 @jitable
-def moment_arms(qa, qb, qc, geo):
-    """ds/dtheta [m/rad] of (boom, arm, bucket) at the DH angles (qa, qb, qc) [rad] with the
-    offsets already added; geo (5, 4) packs the cylinder and four-bar constants (see geometry)."""
+def cylinder_state(qa, qb, qc, geo):
+    """Pin-to-pin lengths s [m] and moment arms ds/dtheta [m/rad] of (boom, arm, bucket) at the
+    DH angles (qa, qb, qc) [rad] with the offsets already added, as (sa, sb, sc, da, db, dc);
+    geo (5, 4) packs the cylinder and four-bar constants (see geometry)."""
     c, s = math.cos(qa), math.sin(qa)
     px = c * geo[0, 0] - s * geo[0, 1]
     py = s * geo[0, 0] + c * geo[0, 1]
     rx, ry = px - geo[0, 2], py - geo[0, 3]
-    da = (rx * (-py) + ry * px) / math.sqrt(rx * rx + ry * ry)
+    sa = math.sqrt(rx * rx + ry * ry)
+    da = (rx * (-py) + ry * px) / sa
     c, s = math.cos(qb), math.sin(qb)
     px = c * geo[1, 0] - s * geo[1, 1]
     py = s * geo[1, 0] + c * geo[1, 1]
     rx, ry = px - geo[1, 2], py - geo[1, 3]
-    db = (rx * (-py) + ry * px) / math.sqrt(rx * rx + ry * ry)
+    sb = math.sqrt(rx * rx + ry * ry)
+    db = (rx * (-py) + ry * px) / sb
     c, s = math.cos(qc), math.sin(qc)
     cx = c * geo[2, 0] - s * geo[2, 1]
     cy = s * geo[2, 0] + c * geo[2, 1]
@@ -51,7 +54,16 @@ def moment_arms(qa, qb, qc, geo):
     rhs2 = r2x * (-cy) + r2y * cx
     kdx, kdy = -r1y * rhs2 / det, r1x * rhs2 / det
     ex, ey = kx - dx, ky - dy
-    dc = (ex * kdx + ey * kdy) / math.sqrt(ex * ex + ey * ey)
+    sc = math.sqrt(ex * ex + ey * ey)
+    dc = (ex * kdx + ey * kdy) / sc
+    return sa, sb, sc, da, db, dc
+
+
+@jitable
+def moment_arms(qa, qb, qc, geo):
+    """ds/dtheta [m/rad] of (boom, arm, bucket) at the DH angles (qa, qb, qc) [rad] with the
+    offsets already added; geo (5, 4) packs the cylinder and four-bar constants (see geometry)."""
+    _, _, _, da, db, dc = cylinder_state(qa, qb, qc, geo)
     return da, db, dc
 
 

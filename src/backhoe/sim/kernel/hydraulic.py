@@ -1,0 +1,586 @@
+"""The machine driven by its hydraulic circuit (issue 12): the coupled rigid-body and circuit
+model, its stiff fixed-step integrator and the valve servo, on small arrays for one rollout.
+
+State of one rollout, ``y`` (NY,): joint angles q (3) [rad], rates qd (3) [rad/s], cap and rod
+chamber pressures (3 + 3) [Pa, gauge], spool positions x (3) [-], payload [m^3] and the soil's
+mobilisation [-]. The equations (docs/hydraulics.md, "The coupled model"):
+
+* cylinder force f = p_cap A_cap - p_rod A_rod - f_friction(sdot) (Stribeck), joint torque f ds/dq
+  through the exact moment arms (the bucket's through its four-bar);
+* continuity dp/dt = beta / V (q_in -+ A sdot), V = dead + line + the stroke's share;
+* a load-sensing pump with post-compensated (flow-sharing) sections: every open metering orifice
+  sees the pump pressure minus the highest load pressure, Delta; the pump holds Delta at its LS
+  margin while it has flow (it destrokes to the demand), and when the demand exceeds what it
+  delivers (compensator, power limit) Delta falls until demand and supply meet, so every section
+  slows in the same proportion;
+* port reliefs and make-up checks on every chamber, the main relief at the pump, and pressures
+  bounded below by the vapour pressure (a chamber cannot pull below absolute zero);
+* first-order spools, dx/dt = (x_cmd - x) / tau.
+
+The integrator is the two-stage Rosenbrock-W method ROS2 (Verwer, Spee, Blom and Hundsdorfer
+1999, SIAM J. Sci. Comput. 20(4)), second order for any Jacobian approximation and L-stable with
+the exact one; here the Jacobian's columns for the rates and pressures (the stiff part: orifices,
+reliefs, checks, friction and the oil spring) are finite differences, the others are left out.
+
+The functions are numba ``register_jitable``: the generated kernel module compiles them with the
+machine's closed forms (``rigid``); without numba they run as plain Python, giving the same
+numbers slowly.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from backhoe.sim.kernel.arms import cylinder_state
+from backhoe.sim.kernel.soil import jitable, soil_on_tip, tip_force_torques
+
+__all__ = [
+    "BODY_MARKER", "body_source", "constant_names", "NY", "NAUX", "POWER_NAMES", "GLOBAL", "CYL", "hydraulic_rhs", "jacobian", "ros2_step",
+    "hydraulic_loop", "servo_law", "spool_opening", "opening_inverse", "FRICTION_EPS",
+    "ORIFICE_DP_LIN", "VAPOUR_PRESSURE", "GAMMA",
+]  # fmt: skip
+
+NY = 17  # q 3, qd 3, p_cap 3, p_rod 3, x 3, payload, mobilisation
+IQ, IV, IPC, IPR, IX, IPAY, IMOB = 0, 3, 6, 9, 12, 15, 16
+GAMMA = 1.0 + 1.0 / math.sqrt(2.0)  # ROS2's gamma (Verwer et al. 1999)
+
+FRICTION_EPS = 1e-3  # m/s: the cylinders' Coulomb and breakaway friction smoothed as tanh(v / eps)
+ORIFICE_DP_LIN = 1e5  # Pa: below this drop the orifice law is the cubic blend (circuit laws)
+VAPOUR_PRESSURE = -1.0e5  # Pa gauge: about absolute zero (1.0 bar below atmospheric)
+
+# GLOBAL[...]: the circuit's scalars (see backhoe.sim.hydraulic.pack)
+GLOBAL = dict(
+    beta=0, rho=1, dp_lin=2, p_tank=3, p_vap=4, margin=5, q_max=6, variable=7, p_max=8, band=9,
+    p_limit=10, eta_v=11, eta_m=12, main=13, override=14, crack=15, check_grad=16, f_eps=17,
+    size=18,
+)  # fmt: skip
+(G_BETA, G_RHO, G_DPLIN, G_PT, G_PVAP, G_MARGIN, G_QMAX, G_VAR, G_PMAX, G_BAND, G_PLIM,
+ G_ETAV, G_ETAM, G_MAIN, G_OVR, G_CRACK, G_CGRAD, G_FEPS, G_SIZE) = range(19)  # fmt: skip
+# CYL[c, ...]: cylinder function c's numbers (all `count` cylinders together)
+CYL = dict(
+    a_cap=0, a_rod=1, s_min=2, s_max=3, v0_cap=4, v0_rod=5, port_cap=6, port_rod=7,
+    f_break=8, f_coul=9, c_visc=10, v_strib=11, k_int=12, k_ext=13, a_pa=14, a_bt=15, a_pb=16,
+    a_at=17, cd=18, tau=19, compensated=20, kp=21, kv=22, lead=23, kx=24, size=25,
+)  # fmt: skip
+(C_AC, C_AR, C_SMIN, C_SMAX, C_V0C, C_V0R, C_PORTC, C_PORTR, C_FS, C_FC, C_CV, C_VS, C_KI,
+ C_KE, C_APA, C_ABT, C_APB, C_AAT, C_CD, C_TAU, C_COMP, C_KP, C_KV, C_LEAD, C_KX,
+ C_SIZE) = range(26)  # fmt: skip
+
+# the power flows recorded at every sample [W] (backhoe.sim.hydraulic's energy audit)
+POWER_NAMES = (
+    "pump_shaft", "pump_hydraulic", "throttling", "relief", "make_up", "leakage",
+    "compression", "actuator", "cylinder_friction", "joint_friction", "end_stops", "soil",
+)  # fmt: skip
+(P_SHAFT, P_HYD, P_THROTTLE, P_RELIEF, P_MAKEUP, P_LEAK, P_COMPRESS, P_ACT, P_CFRIC, P_JFRIC,
+ P_STOPS, P_SOIL) = range(12)  # fmt: skip
+# AUX[...]: what one evaluation reports besides the rates
+(A_PP, A_QP, A_F, A_TAU, A_SFX, A_SFY, A_POW, A_RELIEF, A_MAIN, A_BETA) = (
+    0,
+    1,
+    2,
+    5,
+    8,
+    9,
+    10,
+    22,
+    25,
+    26,
+)
+NAUX = 27
+
+
+def rigid_plant(q, v, g, M, b):  # pragma: no cover - replaced where the body is compiled
+    """M (3, 3) and b = C qd + G (3,) of the plant at (q, qd) under gravity g; defined by the
+    generated module (the machine's closed forms) or by backhoe.sim.hydraulic without numba."""
+    raise NotImplementedError
+
+
+rigid_unit = rigid_plant
+
+
+#: the functions below this line are the kernel's body: codegen compiles their source with the
+#: machine's rigid_plant and rigid_unit, the numpy fallback executes it with its own
+BODY_MARKER = "# ---- the kernel body ----"
+# ---- the kernel body ----
+
+
+@jitable
+def spool_opening(s, pos, frac, k):
+    """Opening fraction [-] of a spool's active paths at |x| = s from its table (pos, frac)[:k]."""
+    if s <= pos[0]:
+        return frac[0]
+    for j in range(1, k):
+        if s <= pos[j]:
+            w = (s - pos[j - 1]) / (pos[j] - pos[j - 1])
+            return frac[j - 1] + w * (frac[j] - frac[j - 1])
+    return frac[k - 1]
+
+
+@jitable
+def opening_inverse(f, pos, frac, k):
+    """The smallest |x| [-] at which the table opens the fraction f in (0, 1]."""
+    for j in range(1, k):
+        if f <= frac[j] and frac[j] > frac[j - 1]:
+            w = (f - frac[j - 1]) / (frac[j] - frac[j - 1])
+            return pos[j - 1] + max(w, 0.0) * (pos[j] - pos[j - 1])
+    return pos[k - 1]
+
+
+@jitable
+def root_flow(dp, dp_lin):
+    """The orifice law per unit cd A sqrt(2 / rho): sqrt(dp) signed, the odd cubic blend below
+    dp_lin (backhoe.hydraulics.circuit.orifice_flow), and its slope d/d(dp)."""
+    a = abs(dp)
+    if a >= dp_lin:
+        r = math.sqrt(a)
+        return (r if dp >= 0 else -r), 0.5 / r
+    x = dp / dp_lin
+    r = math.sqrt(dp_lin)
+    return r * x * (5.0 - x * x) / 4.0, r * (5.0 - 3.0 * x * x) / (4.0 * dp_lin)
+
+
+@jitable
+def pump_supply(p, G):
+    """(flow the pump can deliver at outlet pressure p [m^3/s], its slope d/dp), as
+    backhoe.hydraulics.circuit.pump_flow."""
+    q, dq = G[G_QMAX], 0.0
+    if G[G_VAR] > 0:
+        r = (G[G_PMAX] - p) / G[G_BAND]
+        if r <= 0.0:
+            return 0.0, 0.0
+        if r < 1.0:
+            q, dq = G[G_QMAX] * r, -G[G_QMAX] / G[G_BAND]
+        if p > 0 and math.isfinite(G[G_PLIM]):
+            lim = G[G_PLIM] * G[G_ETAV] * G[G_ETAM] / p
+            if lim < q:
+                q, dq = lim, -lim / p
+    return q, dq
+
+
+@jitable
+def load_sensing(k_in, p_fed, comp, p_ls, G):
+    """Delta = p_pump - p_LS [Pa] where the sections' demand meets the pump's supply.
+
+    k_in (3,): cd A_in sqrt(2 / rho) of each open inlet [m^3/(s Pa^0.5)] (0 when closed);
+    p_fed (3,): the pressure of the chamber each inlet feeds [Pa]; comp (3,): 1 for a compensated
+    section. Demand D(Delta) rises with Delta, supply S = pump - main relief falls: Delta is the
+    LS margin while S(margin) >= D(margin), else the root of D = S in [0, margin] (safeguarded
+    Newton), or 0 when even D(0) > S(0)."""
+    margin, dp_lin = G[G_MARGIN], G[G_DPLIN]
+    lo, hi = 0.0, margin
+    d = margin
+    for it in range(60):
+        dem, ddem = 0.0, 0.0
+        for c in range(3):
+            if k_in[c] > 0.0:
+                drop = p_ls + d - p_fed[c]  # no flow into a chamber above the pump
+                if comp[c] > 0:
+                    drop = min(drop, d)
+                if drop > 0.0:
+                    r, dr = root_flow(drop, dp_lin)
+                    dem += k_in[c] * r
+                    ddem += k_in[c] * dr
+        p = p_ls + d
+        sup, dsup = pump_supply(p, G)
+        if p > G[G_MAIN]:
+            sup -= (p - G[G_MAIN]) / G[G_OVR]
+            dsup -= 1.0 / G[G_OVR]
+        g = dem - sup
+        if it == 0:
+            if g <= 0.0:
+                return margin  # the pump has the flow: it holds the margin and destrokes
+            d = 0.0
+            continue
+        if it == 1 and g >= 0.0:
+            return 0.0
+        if g > 0.0:
+            hi = d
+        else:
+            lo = d
+        if hi - lo < 1e-9 or abs(g) < 1e-16:
+            return d
+        slope = ddem - dsup
+        nd = d - g / slope if slope > 0.0 else 0.5 * (lo + hi)
+        d = nd if lo < nd < hi else 0.5 * (lo + hi)
+    return d
+
+
+@jitable
+def hydraulic_rhs(y, xc, dy, aux, a, ws):
+    """dy (NY,) = the rates of the state y (NY,) under spool commands xc (3,) [-]; aux (NAUX,)
+    gets the pump's pressure and flow, cylinder forces [N] and torques [N m], the soil force,
+    the power flows [W] (POWER_NAMES), the relief flows and the soil's failure angle. `a` holds
+    the machine's numbers (backhoe.sim.hydraulic.HydArgs); rigid_plant(q, qd, g, M, b) fills
+    M (3, 3) and b = C qd + G (3,) of the plant, rigid_unit(...) those of a unit payload mass
+    (both defined where this body is compiled: see BODY_MARKER); ws is scratch space."""
+    G, C = a.G, a.C
+    M, b, Mu, bu = ws.M, ws.b, ws.Mu, ws.bu
+    q, v = y[IQ : IQ + 3], y[IV : IV + 3]
+    sa, sb, sc, da, db, dc = cylinder_state(
+        q[0] + a.off[0], q[1] + a.off[1], q[2] + a.off[2], a.geo
+    )
+    s = (sa, sb, sc)
+    arm = (da, db, dc)
+    beta, dp_lin, pt, pv = G[G_BETA], G[G_DPLIN], G[G_PT], G[G_PVAP]
+    for j in range(aux.shape[0]):
+        aux[j] = 0.0
+    k_in, p_fed, comp, sd = ws.k_in, ws.p_fed, ws.comp, ws.sd
+    p_ls = 0.0
+    any_open = False
+    for c in range(3):
+        sd[c] = arm[c] * v[c]
+        pc, pr = max(y[IPC + c], pv), max(y[IPR + c], pv)
+        x = min(max(y[IX + c], -1.0), 1.0)
+        f = spool_opening(abs(x), a.TP[c], a.TF[c], a.TN[c])
+        area = f * (C[c, C_APA] if x > 0 else C[c, C_APB])
+        k_in[c] = C[c, C_CD] * area * math.sqrt(2.0 / G[G_RHO]) if x != 0.0 else 0.0
+        p_fed[c] = pc if x > 0 else pr
+        comp[c] = C[c, C_COMP]
+        if k_in[c] > 0.0:
+            any_open = True
+            p_ls = max(p_ls, p_fed[c])
+    # a chamber pushed above what the pump can reach closes its section's load check: the LS
+    # signal goes no higher than the cut-off (compensator, else the main relief)
+    p_ls = min(p_ls, min(G[G_PMAX], G[G_MAIN]))
+    delta = load_sensing(k_in, p_fed, comp, p_ls, G) if any_open else G[G_MARGIN]
+    pp = p_ls + delta
+    q_main = max(pp - G[G_MAIN], 0.0) / G[G_OVR]
+    kroot = math.sqrt(2.0 / G[G_RHO])
+    q_sec = 0.0
+    for c in range(3):
+        pc, pr = max(y[IPC + c], pv), max(y[IPR + c], pv)
+        x = min(max(y[IX + c], -1.0), 1.0)
+        f = spool_opening(abs(x), a.TP[c], a.TF[c], a.TN[c])
+        q_in = 0.0
+        if k_in[c] > 0.0:
+            drop = pp - p_fed[c]
+            if comp[c] > 0:
+                drop = min(drop, delta)
+            if drop > 0.0:
+                q_in = k_in[c] * root_flow(drop, dp_lin)[0]
+        q_sec += q_in
+        # the return path to tank: B->T when extending, A->T when retracting
+        if x > 0:
+            q_ret = C[c, C_CD] * f * C[c, C_ABT] * kroot * root_flow(pr - pt, dp_lin)[0]
+            qc, qr = q_in, -q_ret
+            p_ret = pr
+        else:
+            q_ret = C[c, C_CD] * f * C[c, C_AAT] * kroot * root_flow(pc - pt, dp_lin)[0]
+            qc, qr = -q_ret, q_in
+            p_ret = pc
+        rel_c = max(pc - C[c, C_PORTC], 0.0) / G[G_OVR]
+        rel_r = max(pr - C[c, C_PORTR], 0.0) / G[G_OVR]
+        chk_c = max(pt - G[G_CRACK] - pc, 0.0) / G[G_CGRAD]
+        chk_r = max(pt - G[G_CRACK] - pr, 0.0) / G[G_CGRAD]
+        q_int = C[c, C_KI] * (pc - pr)
+        qc += chk_c - rel_c - q_int - C[c, C_KE] * pc
+        qr += chk_r - rel_r + q_int - C[c, C_KE] * pr
+        ac, ar = C[c, C_AC], C[c, C_AR]
+        vc = C[c, C_V0C] + ac * max(s[c] - C[c, C_SMIN], 0.0)
+        vr = C[c, C_V0R] + ar * max(C[c, C_SMAX] - s[c], 0.0)
+        dpc = beta / vc * (qc - ac * sd[c])
+        dpr = beta / vr * (qr + ar * sd[c])
+        cav = 0.0  # the flow a chamber at vapour pressure cannot draw: it fills with vapour
+        if y[IPC + c] <= pv and dpc < 0.0:
+            cav += -dpc * vc / beta * (pt - pv)
+            dpc = 0.0
+        if y[IPR + c] <= pv and dpr < 0.0:
+            cav += -dpr * vr / beta * (pt - pv)
+            dpr = 0.0
+        dy[IPC + c], dy[IPR + c] = dpc, dpr
+        dy[IX + c] = (xc[c] - y[IX + c]) / C[c, C_TAU]
+        u = sd[c]
+        fr = C[c, C_FC] + (C[c, C_FS] - C[c, C_FC]) * math.exp(-((u / C[c, C_VS]) ** 2))
+        fr = fr * math.tanh(u / G[G_FEPS]) + C[c, C_CV] * u
+        fp = pc * ac - pr * ar
+        aux[A_F + c] = fp - fr
+        aux[A_TAU + c] = (fp - fr) * arm[c]
+        aux[A_RELIEF + c] = rel_c + rel_r
+        P = aux[A_POW:]
+        if q_in > 0.0:
+            P[P_THROTTLE] += (pp - p_fed[c]) * q_in
+        P[P_THROTTLE] += (p_ret - pt) * q_ret
+        P[P_RELIEF] += (pc - pt) * rel_c + (pr - pt) * rel_r
+        P[P_MAKEUP] += (pt - pc) * chk_c + (pt - pr) * chk_r + cav
+        P[P_LEAK] += (pc - pr) * q_int + C[c, C_KE] * (pc * pc + pr * pr)
+        P[P_COMPRESS] += pc * vc / beta * dpc + pr * vr / beta * dpr
+        P[P_ACT] += fp * u
+        P[P_CFRIC] += fr * u
+    q_pump = q_sec + q_main
+    aux[A_PP], aux[A_QP], aux[A_MAIN] = pp, q_pump, q_main
+    P = aux[A_POW:]
+    P[P_HYD] = pp * q_pump
+    P[P_SHAFT] = pp * q_pump / (G[G_ETAV] * G[G_ETAM])
+    P[P_RELIEF] += pp * q_main
+    # the rigid machine, its friction and end-stops, the soil
+    rigid_plant(q, v, a.g, M, b)
+    e = ws.e
+    tg0 = tg1 = tg2 = 0.0
+    rate = m_rate = 0.0
+    if a.soil:
+        tg0, tg1, tg2, sfx, sfy, rate, m_rate, bt = soil_on_tip(
+            q[0] + a.off[0], q[1] + a.off[1], q[2] + a.off[2], v[0], v[1], v[2], y[IPAY],
+            y[IMOB], a.la[0], a.la[1], a.la[2], a.P, a.px, a.py, ws.warm[0],
+        )  # fmt: skip
+        if math.isfinite(bt):
+            ws.warm[0] = bt
+        if y[IPAY] >= a.capacity:
+            rate = 0.0
+        mass = a.density * y[IPAY]
+        if mass > 0.0:
+            rigid_unit(q, v, a.g, Mu, bu)
+            for r in range(3):
+                b[r] += mass * bu[r]
+                for k in range(3):
+                    M[r, k] += mass * Mu[r, k]
+        aux[A_SFX], aux[A_SFY], aux[A_BETA] = sfx, sfy, bt
+    elif a.loads:  # the cycle segment's constant tip load (fx, fy) in the digging plane [N]
+        tg0, tg1, tg2 = tip_force_torques(
+            q[0] + a.off[0], q[1] + a.off[1], q[2] + a.off[2], a.la[0], a.la[1], a.la[2],
+            ws.fl[0], ws.fl[1],
+        )  # fmt: skip
+        aux[A_SFX], aux[A_SFY] = ws.fl[0], ws.fl[1]
+    tg = (tg0, tg1, tg2)
+    for j in range(3):
+        fric = a.visc[j] * v[j] + a.coul[j] * math.tanh(v[j] / a.eps)
+        stop = 0.0
+        if a.stops:
+            if q[j] > a.hi[j]:
+                stop = -a.sk[j] * (q[j] - a.hi[j]) - a.sc[j] * v[j]
+            elif q[j] < a.lo[j]:
+                stop = a.sk[j] * (a.lo[j] - q[j]) - a.sc[j] * v[j]
+        e[j] = aux[A_TAU + j] - fric + stop + tg[j] - b[j]
+        P[P_JFRIC] += fric * v[j]
+        P[P_STOPS] -= stop * v[j]
+        P[P_SOIL] -= tg[j] * v[j]
+    # qdd = M^-1 e (M symmetric positive definite: Gaussian elimination without pivoting)
+    for r in range(3):
+        for j in range(r + 1, 3):
+            fac = M[j, r] / M[r, r]
+            for k in range(r + 1, 3):
+                M[j, k] -= fac * M[r, k]
+            e[j] -= fac * e[r]
+    for r in range(2, -1, -1):
+        acc = e[r]
+        for k in range(r + 1, 3):
+            acc -= M[r, k] * dy[IV + k]
+        dy[IV + r] = acc / M[r, r]
+    for j in range(3):
+        dy[IQ + j] = v[j]
+    dy[IPAY] = rate
+    dy[IMOB] = m_rate
+
+
+@jitable
+def jacobian(y, xc, f0, Jm, cols, a, ws):
+    """Jm (NY, NY): the finite-difference Jacobian of hydraulic_rhs at y in the columns with
+    cols[j] > 0 (zero elsewhere); f0 = hydraulic_rhs(y)."""
+    yp, fp, aux = ws.yp, ws.fp, ws.aux2
+    for j in range(NY):
+        yp[j] = y[j]
+    warm = ws.warm[0]
+    for j in range(NY):
+        for i in range(NY):
+            Jm[i, j] = 0.0
+        if cols[j] <= 0:
+            continue
+        scale = 1e6 if IPC <= j < IX else 1.0  # pressures [Pa] against rates [rad/s]
+        h = 1e-7 * (abs(y[j]) + scale)
+        yp[j] = y[j] + h
+        ws.warm[0] = warm
+        hydraulic_rhs(yp, xc, fp, aux, a, ws)
+        for i in range(NY):
+            Jm[i, j] = (fp[i] - f0[i]) / h
+        yp[j] = y[j]
+    ws.warm[0] = warm
+
+
+@jitable
+def lu_factor(W, piv):
+    """LU with partial pivoting of W (n, n) in place; piv (n,) the row order."""
+    n = W.shape[0]
+    for i in range(n):
+        piv[i] = i
+    for k in range(n):
+        p = k
+        for i in range(k + 1, n):
+            if abs(W[i, k]) > abs(W[p, k]):
+                p = i
+        if p != k:
+            for j in range(n):
+                W[k, j], W[p, j] = W[p, j], W[k, j]
+            piv[k], piv[p] = piv[p], piv[k]
+        for i in range(k + 1, n):
+            W[i, k] /= W[k, k]
+            f = W[i, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    W[i, j] -= f * W[k, j]
+
+
+@jitable
+def lu_solve(W, piv, r, out):
+    """out = W^-1 r for W factored by lu_factor."""
+    n = W.shape[0]
+    for i in range(n):
+        out[i] = r[piv[i]]
+    for i in range(n):
+        for j in range(i):
+            out[i] -= W[i, j] * out[j]
+    for i in range(n - 1, -1, -1):
+        for j in range(i + 1, n):
+            out[i] -= W[i, j] * out[j]
+        out[i] /= W[i, i]
+
+
+@jitable
+def ros2_step(y, xc, i_next, h, f0, a, ws):
+    """y advanced by one ROS2 step of h [s] in place, from f0 = hydraulic_rhs(y, xc); the second
+    stage (at the end of the step) runs under xc held (a.hold) or under the command of sample
+    i_next at the stage's state (a continuous controller)."""
+    Jm, W, piv, k1, k2, y1, f1, r = ws.J, ws.W, ws.piv, ws.k1, ws.k2, ws.y1, ws.f1, ws.r
+    xc2 = ws.xc2
+    jacobian(y, xc, f0, Jm, a.cols, a, ws)
+    g = GAMMA * h
+    for i in range(NY):
+        for j in range(NY):
+            W[i, j] = -g * Jm[i, j]
+        W[i, i] += 1.0
+    lu_factor(W, piv)
+    lu_solve(W, piv, f0, k1)
+    for i in range(NY):
+        y1[i] = y[i] + h * k1[i]
+    if a.hold:
+        for c in range(3):
+            xc2[c] = xc[c]
+    else:
+        command(i_next, y1, xc2, a)
+    if a.loads:  # the load at the step's end
+        ws.fl[0], ws.fl[1] = a.FL[i_next - 1, 2, 0], a.FL[i_next - 1, 2, 1]
+    hydraulic_rhs(y1, xc2, f1, ws.aux2, a, ws)
+    for i in range(NY):
+        r[i] = f1[i] - 2.0 * k1[i]
+    lu_solve(W, piv, r, k2)
+    for i in range(NY):
+        y[i] += h * (1.5 * k1[i] + 0.5 * k2[i])
+    pv = a.G[G_PVAP]
+    for c in range(3):  # the bounds the rates keep, against the step's overshoot
+        y[IPC + c] = max(y[IPC + c], pv)
+        y[IPR + c] = max(y[IPR + c], pv)
+        y[IX + c] = min(max(y[IX + c], -1.0), 1.0)
+
+
+@jitable
+def servo_law(y, qr, qdr, ql, qdl, out, a):
+    """The valve servo's spool commands out (3,) [-1, 1] at the state y for the reference
+    (qr, qdr) now and (ql, qdl) one spool time constant ahead (rows of 3 [rad, rad/s]).
+
+    Per cylinder: the velocity command v = sdot_ref(t + tau) + kp (s_ref - s) [m/s] (position
+    loop, with the spool's lag led by tau); the flow it needs, A v (the cap area extending, the
+    rod area retracting), as a share of what the fully open inlet passes at the LS margin gives
+    the spool opening x_d (the overlap compensated through the opening table); plus kv (v -
+    sdot) (velocity loop); the command is x_d + kx (x_d - x) on the measured spool x, which
+    shortens the spool's lag to tau / (1 + kx) and crosses the overlap faster."""
+    G, C = a.G, a.C
+    off, geo = a.off, a.geo
+    s = cylinder_state(y[0] + off[0], y[1] + off[1], y[2] + off[2], geo)
+    sr = cylinder_state(qr[0] + off[0], qr[1] + off[1], qr[2] + off[2], geo)
+    sl = cylinder_state(ql[0] + off[0], ql[1] + off[1], ql[2] + off[2], geo)
+    full = math.sqrt(2.0 * G[G_MARGIN] / G[G_RHO])
+    for c in range(3):
+        vff = sl[3 + c] * qdl[c]
+        vcmd = vff + C[c, C_KP] * (sr[c] - s[c])
+        sd = s[3 + c] * y[IV + c]
+        x = 0.0
+        if vcmd > 0.0:
+            share = C[c, C_AC] * vcmd / (C[c, C_CD] * C[c, C_APA] * full)
+            x = opening_inverse(min(share, 1.0), a.TP[c], a.TF[c], a.TN[c])
+        elif vcmd < 0.0:
+            share = -C[c, C_AR] * vcmd / (C[c, C_CD] * C[c, C_APB] * full)
+            x = -opening_inverse(min(share, 1.0), a.TP[c], a.TF[c], a.TN[c])
+        x += C[c, C_KV] * (vcmd - sd)
+        x += C[c, C_KX] * (x - y[IX + c])  # on the measured spool: its lag shortened
+        out[c] = min(max(x, -1.0), 1.0)
+
+
+@jitable
+def command(i, y, out, a):
+    """The spool commands at sample i for the state y: zero (a.mode 0), the valve servo (1) or
+    the log sampled on the grid (2)."""
+    N = a.T.shape[0]
+    if a.mode == 1:
+        ii = min(i, N - 1)
+        for c in range(3):
+            il = min(ii + int(a.C[c, C_LEAD]), N - 1)
+            a.ql[c] = a.qref[il, c]
+            a.qdl[c] = a.qdref[il, c]
+        servo_law(y, a.qref[ii], a.qdref[ii], a.ql, a.qdl, out, a)
+    elif a.mode == 2:
+        ii = min(i, N - 1)
+        for c in range(3):
+            out[c] = a.U[ii, c]
+    else:
+        for c in range(3):
+            out[c] = 0.0
+
+
+@jitable
+def sample(i, a, out, ws):
+    """Record sample i of the rollout and step to i + 1; False when the state is not finite."""
+    y, f0, aux, xc = ws.y, ws.f0, ws.aux, ws.xc
+    for j in range(IX):
+        if not math.isfinite(y[j]):
+            return False
+    if a.mode != 3:  # mode 3: the caller wrote xc (a Python controller)
+        command(i, y, xc, a)
+    if a.loads:  # the load at the step's start (RK4's stage 1 in the torque kernel)
+        ws.fl[0], ws.fl[1] = a.FL[i, 0, 0], a.FL[i, 0, 1]
+    hydraulic_rhs(y, xc, f0, aux, a, ws)
+    for j in range(NY):
+        out.Y[i, j] = y[j]
+    for j in range(3):
+        out.QDD[i, j] = f0[IV + j]
+        out.XC[i, j] = xc[j]
+    for j in range(NAUX):
+        out.AUX[i, j] = aux[j]
+    N = a.T.shape[0]
+    if i == N - 1:
+        return True
+    h = a.T[i + 1] - a.T[i]
+    pay0 = y[IPAY]
+    ros2_step(y, xc, i + 1, h, f0, a, ws)
+    if a.soil:
+        new = min(y[IPAY], a.capacity)
+        if math.isfinite(a.DF[i + 1]):  # a dump segment empties the bucket linearly
+            if not math.isfinite(a.DF[i]):
+                ws.dumped[0] = pay0  # the payload as the segment starts
+            new = ws.dumped[0] * a.DF[i + 1]
+        y[IPAY] = new
+    return True
+
+
+@jitable
+def hydraulic_loop(a, out, ws):
+    """Run one rollout over the grid a.T from ws.y; fills `out`
+    (backhoe.sim.hydraulic.HydOut) and returns the number of samples run (fewer when the state
+    became non-finite)."""
+    N = a.T.shape[0]
+    for i in range(N):
+        if not sample(i, a, out, ws):
+            return i
+    return N
+
+
+# ---- end of the kernel body ----
+
+
+def body_source() -> str:
+    """The source of the kernel body (between BODY_MARKER and its end in this file)."""
+    text = Path(__file__).read_text()
+    return text[text.index(BODY_MARKER + "\n") : text.index("# ---- end of the kernel body")]
+
+
+def constant_names() -> list[str]:
+    """The module's upper-case constants the body reads (its index and parameter names)."""
+    return sorted(n for n, v in globals().items() if n.isupper() and isinstance(v, int | float))
