@@ -4,7 +4,15 @@ Flat public namespace; see each module for details:
 machine (machine files and presets), kinematics, dynamics, loads.
 """
 
-from backhoe.cycles import Cycle, Trajectory, cycle_names, load_cycle, sample_cycle
+from backhoe.cycles import (
+    Cycle,
+    SpoolLog,
+    Trajectory,
+    cycle_names,
+    load_cycle,
+    load_spool_log,
+    sample_cycle,
+)
 from backhoe.cycles.analysis import CycleResult, Peak, analyze_cycle
 from backhoe.dynamics import *  # noqa: F403
 from backhoe.dynamics import __all__ as _dyn_all
@@ -48,6 +56,8 @@ __all__ = [
     "cycle_names",
     "load_cycle",
     "sample_cycle",
+    "SpoolLog",
+    "load_spool_log",
     "Machine",
     "OperatingPoint",
     "load_machine",

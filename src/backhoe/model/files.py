@@ -16,7 +16,14 @@ from pathlib import Path
 
 from backhoe.errors import short_path, short_repr
 
-__all__ = ["MAX_TOML_BYTES", "preset_folder", "names_in", "read_toml", "read_toml_path"]
+__all__ = [
+    "MAX_TOML_BYTES",
+    "preset_folder",
+    "names_in",
+    "read_toml",
+    "read_toml_path",
+    "read_text_path",
+]
 
 # the largest built-in file is a few kB; 1 MiB leaves room for long commented files and keeps
 # a mistaken path (a log, an image) from being parsed at all
@@ -35,9 +42,11 @@ def names_in(folder) -> list[str]:
     )
 
 
-def _read_path(path: Path, source: str, kind: str, missing: str, error, limit: int) -> str:
+def _read_path(
+    path: Path, source: str, kind: str, missing: str, error, limit: int, form: str = "TOML"
+) -> str:
     """The text of a regular UTF-8 file of at most `limit` bytes, or `error` (`missing` when
-    there is no such file)."""
+    there is no such file); `form` names the expected text format in the UTF-8 message."""
     try:
         info = os.stat(path)
     except FileNotFoundError:
@@ -58,7 +67,7 @@ def _read_path(path: Path, source: str, kind: str, missing: str, error, limit: i
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as err:
-        raise error(f"{source}: not UTF-8 text (byte {err.start}); expected a TOML file") from None
+        raise error(f"{source}: not UTF-8 text (byte {err.start}); expected a {form} file") from None
 
 
 def _reason(err: Exception) -> str:
@@ -100,6 +109,14 @@ def read_toml_path(path, *, source: str, kind: str, error, limit: int = MAX_TOML
     path; `source` names it in the messages, `limit` caps its size [bytes]."""
     raw = _read_path(Path(path), source, kind, f"{source}: no such file", error, limit)
     return _parse(raw, source, error)
+
+
+def read_text_path(
+    path, *, source: str, kind: str, form: str, error, limit: int = MAX_TOML_BYTES
+) -> str:
+    """The text of the UTF-8 file at `path`, checked as :func:`read_toml` checks a path (a
+    regular file of at most `limit` bytes); `form` names the format ("CSV") in messages."""
+    return _read_path(Path(path), source, kind, f"{source}: no such file", error, limit, form)
 
 
 def _parse(raw: str, source: str, error) -> dict:
