@@ -72,7 +72,8 @@ def _check_increasing(t: np.ndarray, error) -> None:
     if bad.size:
         i = int(bad[0]) + 1
         raise error(
-            f"`t` must increase strictly; t[{i}] = {t[i]!r} s follows t[{i - 1}] = {t[i - 1]!r} s"
+            f"`t` must increase strictly; t[{i}] = {float(t[i])!r} s follows "
+            f"t[{i - 1}] = {float(t[i - 1])!r} s"
         )
 
 
@@ -118,13 +119,15 @@ class SpoolLog:
                 f"(N samples, n functions {functions}); got {spool.shape}"
             )
         if not np.isfinite(t).all() or t[0] < 0:
-            raise InputError(f"{label}: `t` must be finite and start at >= 0 s; got {short_repr(t)}")
+            raise InputError(
+                f"{label}: `t` must be finite and start at >= 0 s; got {short_repr(t)}"
+            )
         _check_increasing(t, lambda msg: InputError(f"{label}: {msg}"))
         bad = ~(np.abs(spool) <= 1)  # NaN too
         if bad.any():
             i, j = (int(k) for k in np.argwhere(bad)[0])
             raise InputError(
-                f"{label}: `{functions[j]}[{i}]` = {spool[i, j]!r}: a spool position must be a "
+                f"{label}: `{functions[j]}[{i}]` = {float(spool[i, j])!r}: a spool position must be a "
                 "finite number in [-1, 1] [-]"
             )
         t.flags.writeable = spool.flags.writeable = False
@@ -178,8 +181,8 @@ class SpoolLog:
         lo = hi - 1
         w = np.clip((times - t[lo]) / (t[hi] - t[lo]), 0.0, 1.0)[:, None]
         a, b = x[lo], x[hi]
-        # a + w (b - a) can round an ulp outside [a, b]; keep it between the samples
-        return np.clip(a + w * (b - a), np.minimum(a, b), np.maximum(a, b))
+        # exact at both samples (w = 0, 1); rounding can step an ulp outside [a, b] between them
+        return np.clip((1.0 - w) * a + w * b, np.minimum(a, b), np.maximum(a, b))
 
     def for_machine(self, machine) -> SpoolLog:
         """This log with one column per joint of `machine`, in the machine's order.
@@ -206,7 +209,12 @@ class SpoolLog:
         expected = tuple(machine.joint_names)
         where = f"machine '{machine.name}' ({machine.n} joints)"
         circuit = machine.circuit
-        if "swing" in self.functions and circuit is not None and circuit.swing_valve is None:
+        if (
+            "swing" in self.functions
+            and "swing" in expected
+            and circuit is not None
+            and circuit.swing_valve is None
+        ):
             raise InputError(
                 f"{self._label()}: function 'swing' has no valve on {where} "
                 "(its circuit has no `valves.swing`)"
@@ -244,7 +252,9 @@ def _float_array(value, field: str, label: str) -> np.ndarray:
 
 def _check_functions(functions, label: str, field: str) -> tuple[str, ...]:
     if isinstance(functions, str) or not all(isinstance(f, str) for f in functions):
-        raise InputError(f"{label}: `{field}` must be a tuple of names; got {short_repr(functions)}")
+        raise InputError(
+            f"{label}: `{field}` must be a tuple of names; got {short_repr(functions)}"
+        )
     functions = tuple(functions)
     unknown = [f for f in functions if f not in SPOOL_FUNCTIONS]
     if unknown:

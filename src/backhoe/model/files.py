@@ -67,7 +67,9 @@ def _read_path(
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as err:
-        raise error(f"{source}: not UTF-8 text (byte {err.start}); expected a {form} file") from None
+        raise error(
+            f"{source}: not UTF-8 text (byte {err.start}); expected a {form} file"
+        ) from None
 
 
 def _reason(err: Exception) -> str:
