@@ -136,8 +136,9 @@ def test_interpolated_values_lie_between_neighbouring_samples(log, where):
     i = int(np.clip(np.searchsorted(log.t, t, side="right"), 1, log.t.size - 1))
     a, b = log.spool[i - 1], log.spool[i]
     assert np.all(u >= np.minimum(a, b)) and np.all(u <= np.maximum(a, b))
-    at_samples = log(log.t)
-    np.testing.assert_array_equal(at_samples, log.spool)
+    np.testing.assert_array_equal(log(np.array([t, t])), [u, u])  # the array path agrees
+    np.testing.assert_array_equal(log(log.t), log.spool)  # exact at the samples
+    np.testing.assert_array_equal(log(float(log.t[-1])), log.spool[-1])
 
 
 # --- fitting to a machine ----------------------------------------------------------------------

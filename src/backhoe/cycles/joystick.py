@@ -13,8 +13,10 @@ same pydantic schema, so their errors read alike. See docs/simulation.md, "Spool
 
 from __future__ import annotations
 
+import bisect
 import csv
 import io
+import math
 import os
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -33,7 +35,7 @@ __all__ = ["SpoolLog", "load_spool_log", "SPOOL_FUNCTIONS", "MAX_SPOOL_LOG_BYTES
 # machine order, as backhoe.model.spec.JOINT_NAMES and the circuit's valves
 SPOOL_FUNCTIONS = ("swing", "boom", "arm", "bucket")
 
-# A 10-minute log at 100 Hz with four functions is about 2.4 MB of CSV; 8 MiB leaves room for
+# A 10-minute log at 100 Hz with four functions is about 2 MB of CSV; 8 MiB leaves room for
 # longer or more precise logs and keeps a mistaken path (an image, a core dump) from being parsed.
 MAX_SPOOL_LOG_BYTES = 8 << 20
 
@@ -161,16 +163,29 @@ class SpoolLog:
             Spool positions [-] in [-1, 1] in the order of ``functions``: (n,) for a scalar `t`,
             the same row repeated B times when `q` has B rows, (T, n) for T times.
         """
+        if isinstance(t, float | int | np.floating | np.integer) and not isinstance(t, bool):
+            if not math.isfinite(t):
+                raise InputError(f"spool log time `t` must be a finite time [s]; got {t!r}")
+            u = self._row(float(t))  # the simulator's call, once per stage: no array overhead
+            return np.repeat(u[None], np.shape(q)[0], axis=0) if np.ndim(q) == 2 else u
         times = np.asarray(t, dtype=float) if _is_real(t) else None
         if times is None or times.ndim > 1 or not np.isfinite(times).all():
             raise InputError(f"spool log time `t` must be a finite time [s]; got {short_repr(t)}")
-        u = self._at(np.atleast_1d(times))
-        if times.ndim == 1:
-            if q is not None and np.ndim(q) == 2:
-                raise InputError("spool log: give a scalar `t` with a batch of `q`")
-            return u
-        q_rows = np.ndim(q) == 2
-        return np.repeat(u, np.shape(q)[0], axis=0) if q_rows else u[0]
+        if times.ndim == 0:
+            return self(float(times), q)
+        if np.ndim(q) == 2:
+            raise InputError("spool log: give a scalar `t` with a batch of `q`")
+        return self._at(times)
+
+    def _row(self, time: float) -> np.ndarray:
+        """(n,) commands [-] at one time [s]; the scalar twin of :meth:`_at`."""
+        t, x = self.t, self.spool
+        i = bisect.bisect_right(t, time)  # t[i - 1] <= time < t[i]
+        if i == 0 or i == t.size:
+            return x[min(i, t.size - 1)].copy()
+        w = (time - t[i - 1]) / (t[i] - t[i - 1])
+        a, b = x[i - 1], x[i]
+        return np.minimum(np.maximum((1.0 - w) * a + w * b, np.minimum(a, b)), np.maximum(a, b))
 
     def _at(self, times: np.ndarray) -> np.ndarray:
         """(T, n) commands [-] at the (T,) times [s]."""
