@@ -272,6 +272,10 @@ def test_direct_construction_is_checked_and_frozen():
         SpoolLog(t=[1.0, 0.5], spool=[[0], [0]], functions=("arm",))
     with pytest.raises(InputError, match=r"`t` must be real numbers"):
         SpoolLog(t=["0", "1"], spool=[[0], [0]], functions=("arm",))
+    with pytest.raises(InputError, match=r"`spool` must be real numbers"):
+        SpoolLog(t=[0.0, 1.0], spool=[[0], [0, 1]], functions=("arm",))
+    with pytest.raises(InputError, match=r"`spool` must be real numbers"):
+        SpoolLog(t=[0.0, 1.0], spool=[[True], [False]], functions=("arm",))
     log = load_spool_log(SMALL)
     with pytest.raises(ValueError, match="read-only"):
         log.spool[0, 0] = 0.5

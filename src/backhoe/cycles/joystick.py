@@ -109,7 +109,7 @@ class SpoolLog:
     description: str = ""
 
     def __post_init__(self):
-        label = f"spool log '{self.name}'" if self.name else "spool log"
+        label = self._label()
         functions = _check_functions(self.functions, label, "functions")
         t = _float_array(self.t, "t", label)
         spool = _float_array(self.spool, "spool", label)
@@ -255,8 +255,13 @@ class SpoolLog:
 
 
 def _is_real(x) -> bool:
-    kind = np.asarray(x).dtype.kind if not isinstance(x, (str, bytes)) else "U"
-    return kind in "iuf"
+    """True for a number or a rectangular array of them (booleans and strings are not)."""
+    if isinstance(x, str | bytes):
+        return False
+    try:
+        return np.asarray(x).dtype.kind in "iuf"
+    except (ValueError, TypeError):  # ragged nesting
+        return False
 
 
 def _float_array(value, field: str, label: str) -> np.ndarray:
