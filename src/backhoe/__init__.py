@@ -6,6 +6,7 @@ machine (machine files and presets), kinematics, dynamics, loads.
 
 from backhoe.cycles import Cycle, Trajectory, cycle_names, load_cycle, sample_cycle
 from backhoe.cycles.analysis import CycleResult, Peak, analyze_cycle
+from backhoe.cycles.pump import PumpDemand, pump_demand
 from backhoe.dynamics import *  # noqa: F403
 from backhoe.dynamics import __all__ as _dyn_all
 from backhoe.errors import BackhoeError, InputError, MachineFileError
@@ -45,6 +46,8 @@ __all__ = [
     "Peak",
     "Trajectory",
     "analyze_cycle",
+    "PumpDemand",
+    "pump_demand",
     "cycle_names",
     "load_cycle",
     "sample_cycle",

@@ -38,7 +38,8 @@ def cmd_cycle(args) -> int:
     print(report.summary_table(result, machine))
     if args.out:
         out = out_dir(args.out)
-        steps = ["csv", "joints", "torques", "cylinders", "power", "soil", "poses"] + (
+        steps = ["csv", "joints", "torques", "cylinders", "power", "soil", "poses"]
+        steps += (["pump-flow"] if machine.circuit is not None else []) + (
             ["gif"] if args.gif else []
         )
         with progress(len(steps), "report") as bar:

@@ -1,5 +1,6 @@
 """Work cycles: cycle files (:mod:`.spec`), their sampling into trajectories (:mod:`.sampling`)
-and the analysis of a sampled cycle (:mod:`.analysis`: torques, cylinders, power, soil)."""
+and the analysis of a sampled cycle (:mod:`.analysis`: torques, cylinders, power, soil; :mod:`.pump`:
+whether the circuit's pump can deliver it)."""
 
 from backhoe.cycles.analysis import (
     CycleResult,
@@ -8,6 +9,7 @@ from backhoe.cycles.analysis import (
     analyze_cycle,
     relief_exceedance,
 )
+from backhoe.cycles.pump import PumpDemand, pump_demand
 from backhoe.cycles.sampling import Trajectory, profile, sample_cycle, trapezoid_timing
 from backhoe.cycles.spec import PROFILES, Cycle, Segment, cycle_from_dict, cycle_names, load_cycle
 
@@ -27,4 +29,6 @@ __all__ = [
     "analyze_cycle",
     "ReliefExceedance",
     "relief_exceedance",
+    "PumpDemand",
+    "pump_demand",
 ]

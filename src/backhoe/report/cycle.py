@@ -12,9 +12,18 @@ from pathlib import Path
 
 import numpy as np
 
+from backhoe.cycles.pump import PumpDemand, pump_demand
 from backhoe.report.common import CYLINDER_NAMES, pose_label, table, write_columns
 
-__all__ = ["result_json", "write_csv", "summary_table", "relief_lines", "CYLINDER_NAMES"]
+__all__ = [
+    "result_json",
+    "write_csv",
+    "summary_table",
+    "relief_lines",
+    "pump_lines",
+    "pump_of",
+    "CYLINDER_NAMES",
+]
 
 _TERMS = ("inertia", "coriolis", "gravity", "load")
 
@@ -78,9 +87,12 @@ def result_json(result, machine) -> dict:
         "segment_names": list(traj.segment_names),
         "peaks": [p.as_dict() for p in result.peaks],
     }
-    out = {**_limits_json(result), **out}  # the limits lead
+    pump = pump_of(result, machine)
+    limits = {**_limits_json(result), "pump": None if pump is None else pump.as_dict()}
+    out = {**limits, **out}  # the limits lead
     out["units"] = {
         "within_relief": None,
+        "pump": dict(PumpDemand.UNITS),
         "relief": {
             "relief": "Pa",
             "share_of_time": "1 (fraction of the duration)",
@@ -126,6 +138,14 @@ def result_json(result, machine) -> dict:
     return out
 
 
+def pump_of(result, machine) -> PumpDemand | None:
+    """The cycle's pump demand (:func:`backhoe.pump_demand`), or None for a machine without a
+    ``[circuit]`` section."""
+    if machine.circuit is None or result.cylinders is None:
+        return None
+    return pump_demand(machine, result)
+
+
 def _limits_json(result) -> dict:
     """``within_relief`` (null without hydraulics) and ``relief``: per cylinder the share of
     time above relief pressure and the worst instant."""
@@ -156,6 +176,11 @@ def _cycle_columns(result, machine):
     cols.append(("joint_power [W]", result.joint_power))
     if result.hydraulic_power is not None:
         cols.append(("hydraulic_power [W]", result.hydraulic_power))
+    pump = pump_of(result, machine)
+    if pump is not None:
+        cols += [("pump_flow_needed [m^3/s]", pump.flow_needed),
+                 ("pump_pressure [Pa]", pump.pump_pressure),
+                 ("pump_power_needed [W]", pump.power_needed)]  # fmt: skip
     cols += [(f"energy_{k} [{_ENERGY_UNIT}]", v) for k, v in result.energy.items()]
     cols += [(f"tip_{a} [m]", result.tip[:, i]) for i, a in enumerate("xyz")]
     cols += [(f"soil_f{a} [N]", result.soil_force[:, i]) for i, a in enumerate("xyz")]
@@ -179,7 +204,8 @@ def write_csv(result, machine, path) -> Path:
     ``tau_<joint> [N m]`` and its terms ``tau_<term>_<joint> [N m]``; with hydraulics, per
     cylinder ``s_`` [m], ``sd_`` [m/s], ``sdd_`` [m/s^2], ``ds_dq_`` [m/rad], ``f_`` [N],
     ``p_cap_``, ``p_rod_`` [Pa], ``flow_`` [m^3/s], ``power_`` [W] and ``pressure_ratio_`` [1];
-    ``joint_power [W]``, ``hydraulic_power [W]``, the cumulative energies [J], ``tip_x`` ...
+    ``joint_power [W]``, ``hydraulic_power [W]``; with a circuit ``pump_flow_needed [m^3/s]``,
+    ``pump_pressure [Pa]`` and ``pump_power_needed [W]`` (:func:`backhoe.pump_demand`); the cumulative energies [J], ``tip_x`` ...
     [m] and ``soil_fx`` ... [N] in the base frame, and the segment index.
     """
     return write_columns(path, _cycle_columns(result, machine))
@@ -217,6 +243,36 @@ def relief_lines(result) -> list[str]:
     return lines + table(header, rows)
 
 
+def pump_lines(pump: PumpDemand | None, machine) -> list[str]:
+    """Whether the pump delivers the cycle's flow (and power), and the shortest cycle time it
+    allows; no lines without a circuit."""
+    if pump is None:
+        return []
+    yes = "yes" if pump.deliverable else "NO"
+    lines = [
+        f"pump: needs up to {pump.peak_flow * 6e4:.2f} L/min at t = {pump.peak_flow_time:.2f} s "
+        f"of {pump.flow_available * 6e4:.2f} L/min available (deliverable: {yes});",
+        f"  shortest cycle time the pump allows: {pump.shortest_cycle_time:.2f} s "
+        f"(limited by {pump.limited_by}; the cycle takes {pump.duration:.2f} s);",
+    ]
+    power = (
+        f"  shaft power up to {pump.peak_power / 1e3:.2f} kW at t = {pump.peak_power_time:.2f} s"
+    )
+    if pump.power_available is None:
+        lines.append(power + " (the pump has no power limit)")
+    else:
+        lines.append(power + f" of {pump.power_available / 1e3:.2f} kW")
+    p_max = float(pump.pump_pressure.max())
+    if pump.pressure_available is not None and p_max > pump.pressure_available:
+        lines.append(
+            f"  (pump pressure needed up to {p_max / 1e6:.2f} MPa, above its "
+            f"{pump.pressure_available / 1e6:.1f} MPa cut-off: the cycle is beyond relief)"
+        )
+    if machine.n == 4:
+        lines.append("  (boom, arm and bucket only: the swing motor's flow is not modelled)")
+    return lines
+
+
 def summary_table(result, machine) -> str:
     """A readable summary of a cycle for the terminal (display units, each labelled)."""
     traj = result.trajectory
@@ -226,6 +282,7 @@ def summary_table(result, machine) -> str:
         f"cycle '{traj.name or '?'}' on machine '{machine.name}' "
         f"({result.method}, {result.conventions} conventions)",
         *relief_lines(result),
+        *pump_lines(pump_of(result, machine), machine),
         f"duration {t[-1] - t[0]:.3f} s, {t.size} samples, segments: "
         + ", ".join(traj.segment_names),
         *_unloaded_note(result),

@@ -1,7 +1,8 @@
 """Figures of a cycle analysis (matplotlib, Agg backend, selected when a figure is drawn).
 
 :func:`write_figures` writes ``joints.png``, ``torques.png``, ``cylinders.png`` (machines with
-hydraulics), ``power.png``, ``soil.png``, ``poses.png`` and optionally ``cycle.gif``. The machine
+hydraulics), ``power.png``, ``pump-flow.png`` (machines with a circuit: the pump flow and shaft
+power needed against what the pump gives), ``soil.png``, ``poses.png`` and optionally ``cycle.gif``. The machine
 is drawn in its digging plane (the base frame of a 3-DOF machine, the frame after the swing of a
 4-DOF one, :func:`backhoe.kinematics.digging_plane`): x forward, y up, in metres.
 """
@@ -24,6 +25,7 @@ from backhoe.report.common import (
     pyplot,
     save_figures,
 )
+from backhoe.report.cycle import pump_of
 
 __all__ = ["write_figures", "machine_points"]
 
@@ -359,6 +361,37 @@ def _fig_power(plt, result, machine):
     return fig
 
 
+def _fig_pump(plt, result, machine):
+    pump = pump_of(result, machine)
+    t = pump.t
+    limited = pump.power_available is not None
+    fig, axes = plt.subplots(
+        2 if limited else 1, 1, figsize=(10, 6.5 if limited else 3.8), sharex=True,
+        constrained_layout=True, squeeze=False,
+    )  # fmt: skip
+    axes = axes[:, 0]
+    ax = axes[0]
+    ax.plot(t, pump.flow_needed * 6e4, color="k", lw=2.0, label="flow needed")
+    ax.axhline(pump.flow_available * 6e4, color="tab:red", ls="--", lw=1.2,
+               label=f"available {pump.flow_available * 6e4:.1f} L/min")  # fmt: skip
+    ax.set_ylim(bottom=0)
+    _segments(ax, result, names=True)
+    finish(ax, "pump flow [L/min]")
+    if limited:
+        ax = axes[1]
+        ax.plot(t, pump.power_needed / 1e3, color="tab:orange", lw=2.0, label="shaft power needed")
+        ax.axhline(pump.power_available / 1e3, color="tab:red", ls="--", lw=1.2,
+                   label=f"limit {pump.power_available / 1e3:.1f} kW")  # fmt: skip
+        ax.set_ylim(bottom=0)
+        _segments(ax, result)
+        finish(ax, "pump shaft power [kW]")
+    axes[-1].set_xlabel("time t [s]")
+    verdict = "deliverable" if pump.deliverable else "NOT deliverable"
+    _title(fig, result, machine, f"pump demand ({verdict}; shortest cycle "
+           f"{pump.shortest_cycle_time:.2f} s, limited by {pump.limited_by})")  # fmt: skip
+    return fig
+
+
 def _fig_soil(plt, result, machine):
     t = result.t
     if result.soil is not None:
@@ -494,6 +527,7 @@ def write_figures(
         ("torques.png", _fig_torques),
         ("cylinders.png", _fig_cylinders if result.cylinders is not None else None),
         ("power.png", _fig_power),
+        ("pump-flow.png", _fig_pump if pump_of(result, machine) is not None else None),
         ("soil.png", _fig_soil),
         ("poses.png", _fig_poses),
     ]
