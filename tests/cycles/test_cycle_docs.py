@@ -124,3 +124,22 @@ def test_trench_dig_geometry(mini):
     quoted(f"is dragged {pen_end[0] - drag_end[0]:.2f} m toward the machine at that depth")
     phi = np.degrees(backhoe.bucket_angle(mini, tr.q))
     quoted(f"the bucket turns {phi[0] - phi[seg == 0][-1]:.0f} deg toward the machine")
+
+
+def test_pump_numbers(mini):
+    for name in ("work-cycle", "paper-dig"):
+        d = backhoe.pump_demand(mini, name, dt=0.01)
+        quoted(
+            f"`{name}` needs up to {d.peak_flow * 6e4:.2f} L/min at t = {d.peak_flow_time:.2f} s"
+        )
+        quoted(f"{d.shortest_cycle_time:.2f} s (limited by {d.limited_by})")
+        quoted(f"instead of its {d.duration:.2f} s")
+        assert d.deliverable == (name == "work-cycle")
+        if name == "paper-dig":
+            quoted(f"reaches {d.peak_power / 1e3:.2f} kW at t = {d.peak_power_time:.2f} s")
+            quoted(f"pump pressures up to {d.pump_pressure.max() / 1e6:.2f} MPa")
+        else:
+            quoted(f"of {d.flow_available * 6e4:.2f} L/min available (deliverable: yes)")
+            quoted(f"up to {d.peak_power / 1e3:.2f} kW of shaft power")
+    quoted(f"x 0.95 = {mini.circuit.pump.max_flow * 6e4:.2f} L/min, "
+           f"{mini.circuit.pump.power_limit / 1e3:.2f} kW")  # fmt: skip
