@@ -79,6 +79,8 @@ def _header(machine, hydraulics=True):
     h.append("joint_power [W]")
     if hydraulics:
         h.append("hydraulic_power [W]")
+    if hydraulics and machine.circuit is not None:  # backhoe.pump_demand's columns
+        h += ["pump_flow_needed [m^3/s]", "pump_pressure [Pa]", "pump_power_needed [W]"]
     h += [f"energy_{k} [J]" for k in ("actuator_work", "kinetic", "potential", "soil_work")]
     h += [f"tip_{a} [m]" for a in "xyz"] + [f"soil_f{a} [N]" for a in "xyz"] + ["segment"]
     return h
@@ -169,6 +171,8 @@ def test_figures_written(which, request, tmp_path):
     )
     names = [p.name for p in paths]
     expected = ["joints.png", "torques.png", "cylinders.png", "power.png", "soil.png", "poses.png"]
+    if machine.circuit is not None:  # the pump's demand against what it gives
+        expected.insert(4, "pump-flow.png")
     assert names == expected + (["cycle.gif"] if which == "4dof" else [])
     assert seen == names
     for p in paths:

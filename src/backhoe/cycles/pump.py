@@ -161,7 +161,7 @@ def pump_demand(machine, cycle, **analysis) -> PumpDemand:
     cycle : CycleResult, or a cycle as :func:`backhoe.analyze_cycle` takes it
         An analysed cycle of this machine, or a cycle name, file, Cycle or Trajectory, which is
         analysed with ``analyze_cycle(machine, cycle, **analysis)``.
-    **analysis
+    **analysis : keyword arguments
         Options of :func:`backhoe.analyze_cycle` (dt, soil, terrain, ...) when `cycle` is not a
         CycleResult.
 
@@ -174,6 +174,7 @@ def pump_demand(machine, cycle, **analysis) -> PumpDemand:
             f"the machine has no [circuit] section (machine '{machine.name}'); pump flow and "
             "power need the circuit's pump"
         )
+    machine.require_hydraulics()
     result = _result(machine, cycle, analysis)
     cyl = result.cylinders
     pump = machine.circuit.pump
