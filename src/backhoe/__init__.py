@@ -14,6 +14,7 @@ from backhoe.cycles import (
     sample_cycle,
 )
 from backhoe.cycles.analysis import CycleResult, Peak, analyze_cycle
+from backhoe.cycles.pump import PumpDemand, pump_demand
 from backhoe.dynamics import *  # noqa: F403
 from backhoe.dynamics import __all__ as _dyn_all
 from backhoe.errors import BackhoeError, InputError, MachineFileError
@@ -53,6 +54,8 @@ __all__ = [
     "Peak",
     "Trajectory",
     "analyze_cycle",
+    "PumpDemand",
+    "pump_demand",
     "cycle_names",
     "load_cycle",
     "sample_cycle",

@@ -1,6 +1,7 @@
 """Work cycles: cycle files (:mod:`.spec`), their sampling into trajectories (:mod:`.sampling`),
-the analysis of a sampled cycle (:mod:`.analysis`: torques, cylinders, power, soil) and spool
-logs for driving the valves open loop (:mod:`.joystick`)."""
+the analysis of a sampled cycle (:mod:`.analysis`: torques, cylinders, power, soil; :mod:`.pump`:
+whether the circuit's pump can deliver it) and spool logs for driving the valves open loop
+(:mod:`.joystick`)."""
 
 from backhoe.cycles.analysis import (
     CycleResult,
@@ -10,6 +11,7 @@ from backhoe.cycles.analysis import (
     relief_exceedance,
 )
 from backhoe.cycles.joystick import SpoolLog, load_spool_log
+from backhoe.cycles.pump import PumpDemand, pump_demand
 from backhoe.cycles.sampling import Trajectory, profile, sample_cycle, trapezoid_timing
 from backhoe.cycles.spec import PROFILES, Cycle, Segment, cycle_from_dict, cycle_names, load_cycle
 
@@ -31,4 +33,6 @@ __all__ = [
     "relief_exceedance",
     "SpoolLog",
     "load_spool_log",
+    "PumpDemand",
+    "pump_demand",
 ]
