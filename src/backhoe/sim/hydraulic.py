@@ -22,6 +22,7 @@ import numpy as np
 
 from backhoe.batching import joint_batches
 from backhoe.control import CONTROLLERS as TORQUE_CONTROLLERS
+from backhoe.cycles.joystick import SpoolLog, load_spool_log
 from backhoe.dynamics import api as dyn
 from backhoe.dynamics import lagrange
 from backhoe.errors import InputError
@@ -591,7 +592,6 @@ def prepare_hydraulic(machine, cycle, controller, soil, dt, integrator, *, gains
         )
     dt = setup.real("dt", dt, low=0.0)
     mode, log = _controller_mode(controller, cycle)
-    continuous = integrator == "solve_ivp" or not hold
     if cycle is None:
         if duration is None and mode == MODES["log"]:
             duration = log.duration
@@ -599,7 +599,7 @@ def prepare_hydraulic(machine, cycle, controller, soil, dt, integrator, *, gains
                                       oversample)  # fmt: skip
     else:
         fine = None
-        if continuous and mode in (MODES["valve-servo"], MODES["python"]):
+        if integrator == "solve_ivp" and mode in (MODES["valve-servo"], MODES["python"]):
             fine = dt / oversample
         setup.check_size(f"the cycle at `dt` {dt:g} s", setup.cycle_duration_bound(machine, cycle) / dt,
                          setup.MAX_SAMPLES, "raise `dt`")  # fmt: skip
@@ -678,8 +678,6 @@ def _controller_mode(controller, cycle):
             f'`controller` = {controller!r} commands torques; with actuation="hydraulic" use '
             '"valve-servo", a spool log, a callable, or None (spools held at zero)'
         )
-    from backhoe.cycles.joystick import SpoolLog, load_spool_log
-
     if isinstance(controller, SpoolLog):
         return MODES["log"], controller
     if isinstance(controller, str | bytes) or hasattr(controller, "__fspath__"):

@@ -38,7 +38,7 @@ from backhoe.sim.kernel.soil import jitable, soil_on_tip, tip_force_torques
 __all__ = [
     "BODY_MARKER", "body_source", "constant_names", "NY", "NAUX", "POWER_NAMES", "GLOBAL", "CYL", "hydraulic_rhs", "jacobian", "ros2_step",
     "hydraulic_loop", "servo_law", "spool_opening", "opening_inverse", "FRICTION_EPS",
-    "ORIFICE_DP_LIN", "VAPOUR_PRESSURE", "GAMMA",
+    "ORIFICE_DP_LIN", "VAPOUR_PRESSURE", "GAMMA", "SERVO_DEADBAND_VELOCITY",
 ]  # fmt: skip
 
 NY = 17  # q 3, qd 3, p_cap 3, p_rod 3, x 3, payload, mobilisation
@@ -47,6 +47,7 @@ GAMMA = 1.0 + 1.0 / math.sqrt(2.0)  # ROS2's gamma (Verwer et al. 1999)
 
 FRICTION_EPS = 1e-3  # m/s: the cylinders' Coulomb and breakaway friction smoothed as tanh(v / eps)
 ORIFICE_DP_LIN = 1e5  # Pa: below this drop the orifice law is the cubic blend (circuit laws)
+SERVO_DEADBAND_VELOCITY = 2e-3  # m/s: below it the valve servo opens the overlap in proportion
 VAPOUR_PRESSURE = -1.0e5  # Pa gauge: about absolute zero (1.0 bar below atmospheric)
 
 # GLOBAL[...]: the circuit's scalars (see backhoe.sim.hydraulic.pack)
@@ -493,12 +494,15 @@ def servo_law(y, qr, qdr, ql, qdl, out, a):
         vcmd = vff + C[c, C_KP] * (sr[c] - s[c])
         sd = s[3 + c] * y[IV + c]
         x = 0.0
+        # the overlap is stepped over in full only beyond SERVO_DEADBAND_VELOCITY, so that the
+        # command stays continuous through v = 0 (a jump there made the spool chatter)
+        ramp = min(abs(vcmd) / SERVO_DEADBAND_VELOCITY, 1.0)
         if vcmd > 0.0:
             share = C[c, C_AC] * vcmd / (C[c, C_CD] * C[c, C_APA] * full)
-            x = opening_inverse(min(share, 1.0), a.TP[c], a.TF[c], a.TN[c])
+            x = ramp * opening_inverse(min(share, 1.0), a.TP[c], a.TF[c], a.TN[c])
         elif vcmd < 0.0:
             share = -C[c, C_AR] * vcmd / (C[c, C_CD] * C[c, C_APB] * full)
-            x = -opening_inverse(min(share, 1.0), a.TP[c], a.TF[c], a.TN[c])
+            x = -ramp * opening_inverse(min(share, 1.0), a.TP[c], a.TF[c], a.TN[c])
         x += C[c, C_KV] * (vcmd - sd)
         x += C[c, C_KX] * (x - y[IX + c])  # on the measured spool: its lag shortened
         out[c] = min(max(x, -1.0), 1.0)
