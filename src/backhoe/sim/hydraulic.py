@@ -49,7 +49,7 @@ HYDRAULIC_INTEGRATORS = ("ros2", "solve_ivp")
 # spring's ~50 rad/s; kv [1/(m/s)] spool per velocity error (0: the compensated flow makes the
 # feedforward load-independent, and velocity feedback through the lagged spool rang in tests);
 # kx [-] on the measured spool position
-SERVO_GAINS = {"kp": 10.0, "kv": 0.0, "kx": 3.0}
+SERVO_GAINS = {"kp": 10.0, "kv": 0.0, "kx": 0.0}
 
 HydArgs = namedtuple(
     "HydArgs",
@@ -60,7 +60,7 @@ HydOut = namedtuple("HydOut", "Y QDD XC AUX")
 Work = namedtuple(
     "Work",
     "M b Mu bu e k_in p_fed comp sd warm yp fp aux2 J W piv k1 k2 y1 f1 r y f0 aux xc xc2"
-    " dumped fl",
+    " dumped fl Msave bsave keep reuse kS regime jrec fo",
 )
 
 
@@ -71,9 +71,10 @@ def work() -> Work:
     return Work(
         M=z((3, 3)), b=z(3), Mu=z((3, 3)), bu=z(3), e=z(3), k_in=z(3), p_fed=z(3), comp=z(3),
         sd=z(3), warm=np.full(1, np.nan), yp=z(ny), fp=z(ny), aux2=z(hk.NAUX), J=z((ny, ny)),
-        W=z((ny, ny)), piv=np.zeros(ny, dtype=np.int64), k1=z(ny), k2=z(ny), y1=z(ny),
-        f1=z(ny), r=z(ny), y=z(ny), f0=z(ny), aux=z(hk.NAUX), xc=z(3), xc2=z(3), dumped=z(1),
-        fl=z(2),
+        W=z((hk.NS, hk.NS)), piv=np.zeros(hk.NS, dtype=np.int64), k1=z(ny), k2=z(ny),
+        y1=z(ny), f1=z(ny), r=z(ny), y=z(ny), f0=z(ny), aux=z(hk.NAUX), xc=z(3), xc2=z(3),
+        dumped=z(1), fl=z(2), Msave=z((3, 3)), bsave=z(3), keep=z(8), reuse=z(1), kS=z(hk.NS),
+        regime=z(1), jrec=np.array([-1.0, 0.0, 0.0]), fo=z(3),
     )  # fmt: skip
 
 

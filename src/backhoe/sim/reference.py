@@ -5,12 +5,16 @@ interpolated between samples.
 
 from __future__ import annotations
 
+import hashlib
+import pickle
+
 import numpy as np
 
 from backhoe.cycles.sampling import sample_cycle
+from backhoe.cycles.spec import load_cycle
 from backhoe.kinematics.chain import dh_transform
 
-__all__ = ["Reference", "dump_fractions", "stage_loads", "plane_axes"]
+__all__ = ["Reference", "sampled", "dump_fractions", "stage_loads", "plane_axes"]
 
 
 class Reference:
@@ -18,9 +22,9 @@ class Reference:
     B rollouts; with ``fine_dt`` also sampled at that finer step for :meth:`between`."""
 
     def __init__(self, machine, cycle, dt: float, B: int = 1, fine_dt: float | None = None):
-        self.traj = sample_cycle(machine, cycle, dt=dt)
+        self.traj = sampled(machine, cycle, dt)
         self.B, self.n = B, machine.n
-        self.fine = None if fine_dt is None else sample_cycle(machine, cycle, dt=fine_dt)
+        self.fine = None if fine_dt is None else sampled(machine, cycle, fine_dt)
         if self.fine is not None:
             f = self.fine
             from scipy.interpolate import CubicHermiteSpline  # 0.6 s import: deferred
@@ -50,6 +54,27 @@ class Reference:
         r = self.traj
         i = min(max(int(np.searchsorted(r.t, t, side="left")), 0), r.t.size - 1)
         return r.loads[int(r.segment[i])]
+
+
+_SAMPLED: dict = {}
+_SAMPLED_MAX = 8  # trajectories kept; a Monte Carlo or a benchmark reruns the same cycle
+
+
+def sampled(machine, cycle, dt: float):
+    """sample_cycle(machine, cycle, dt=dt), kept for later runs of the same machine, cycle
+    contents and step (its arrays read-only): sampling through the inverse kinematics costs
+    about as much as a compiled run of the hydraulic kernel."""
+    cyc = load_cycle(cycle)
+    key = (machine.parameter_key(), hashlib.sha256(pickle.dumps(cyc)).hexdigest(), float(dt))
+    traj = _SAMPLED.pop(key, None)
+    if traj is None:
+        traj = sample_cycle(machine, cyc, dt=dt)
+        for name in ("t", "q", "qd", "qdd", "segment"):
+            getattr(traj, name).setflags(write=False)
+    _SAMPLED[key] = traj  # most recent last
+    while len(_SAMPLED) > _SAMPLED_MAX:
+        _SAMPLED.pop(next(iter(_SAMPLED)))
+    return traj
 
 
 def dump_fractions(ref) -> np.ndarray:

@@ -467,7 +467,9 @@ def _hydraulic_source(plant, unit, on_disk: bool) -> str:
         "from backhoe.sim.kernel.arms import cylinder_state\n"
         "from backhoe.sim.kernel.hydraulic import (" + consts + ")\n"
         "from backhoe.sim.kernel.soil import soil_on_tip, tip_force_torques\n\n"
-        f"_jit = njit(cache={on_disk}, error_model='numpy', nogil=True)",
+        # no reference counting: the kernel allocates nothing, and counting every array it
+        # reads from its records cost more than the physics (3 us per right-hand side)
+        f"_jit = njit(cache={on_disk}, error_model='numpy', nogil=True, _nrt=False)",
     ]
     parts += _closed_forms(plant, "dyn_plant", None)
     parts += _closed_forms(unit if unit is not None else plant, "dyn_unit", None)

@@ -38,15 +38,20 @@ from backhoe.sim.kernel.soil import jitable, soil_on_tip, tip_force_torques
 __all__ = [
     "BODY_MARKER", "body_source", "constant_names", "NY", "NAUX", "POWER_NAMES", "GLOBAL", "CYL", "hydraulic_rhs", "jacobian", "ros2_step",
     "hydraulic_loop", "servo_law", "spool_opening", "opening_inverse", "FRICTION_EPS",
-    "ORIFICE_DP_LIN", "VAPOUR_PRESSURE", "GAMMA", "SERVO_DEADBAND_VELOCITY",
+    "ORIFICE_DP_LIN", "VAPOUR_PRESSURE", "GAMMA", "SERVO_DEADBAND_VELOCITY", "RELIEF_BAND", "CHECK_BAND", "ramp", "OPENING_ROUND",
 ]  # fmt: skip
 
 NY = 17  # q 3, qd 3, p_cap 3, p_rod 3, x 3, payload, mobilisation
+NS = 9  # the stiff block: qd and the six pressures
 IQ, IV, IPC, IPR, IX, IPAY, IMOB = 0, 3, 6, 9, 12, 15, 16
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)  # ROS2's gamma (Verwer et al. 1999)
 
 FRICTION_EPS = 1e-3  # m/s: the cylinders' Coulomb and breakaway friction smoothed as tanh(v / eps)
 ORIFICE_DP_LIN = 1e5  # Pa: below this drop the orifice law is the cubic blend (circuit laws)
+JACOBIAN_REUSE = 16  # steps: the most a W is kept (ros2_step)
+OPENING_ROUND = 0.01  # spool stroke: the opening table's knots rounded over +-1 % of it
+RELIEF_BAND = 1e5  # Pa: reliefs open over their first 0.1 MPa (ramp), the law exact beyond
+CHECK_BAND = 1e4  # Pa: the make-up checks' first 0.01 MPa
 SERVO_DEADBAND_VELOCITY = 2e-3  # m/s: below it the valve servo opens the overlap in proportion
 VAPOUR_PRESSURE = -1.0e5  # Pa gauge: about absolute zero (1.0 bar below atmospheric)
 
@@ -107,25 +112,49 @@ BODY_MARKER = "# ---- the kernel body ----"
 
 
 @jitable
-def spool_opening(s, pos, frac, k):
-    """Opening fraction [-] of a spool's active paths at |x| = s from its table (pos, frac)[:k]."""
-    if s <= pos[0]:
-        return frac[0]
-    for j in range(1, k):
-        if s <= pos[j]:
-            w = (s - pos[j - 1]) / (pos[j] - pos[j - 1])
-            return frac[j - 1] + w * (frac[j] - frac[j - 1])
-    return frac[k - 1]
+def spool_opening(s, TP, TF, TN, c):
+    """Opening fraction [-] of spool c's active paths at |x| = s from its table
+    (TP[c], TF[c])[:TN[c]],
+    linear between the knots with every interior knot rounded over +-OPENING_ROUND (a quadratic
+    blend of the two slopes, C1), so that the flow has no kink where the spool leaves its
+    overlap; exact outside those bands."""
+    pos, frac, k = TP[c], TF[c], TN[c]
+    j = 1
+    while j < k - 1 and s > pos[j]:
+        j += 1
+    w0 = (s - pos[j - 1]) / (pos[j] - pos[j - 1])
+    f = frac[j - 1] + min(max(w0, 0.0), 1.0) * (frac[j] - frac[j - 1])
+    for i in range(1, k - 1):  # the interior knot i, if s lies within its band
+        r = min(OPENING_ROUND, 0.5 * (pos[i] - pos[i - 1]), 0.5 * (pos[i + 1] - pos[i]))
+        if abs(s - pos[i]) < r:
+            m0 = (frac[i] - frac[i - 1]) / (pos[i] - pos[i - 1])
+            m1 = (frac[i + 1] - frac[i]) / (pos[i + 1] - pos[i])
+            u = s - pos[i] + r
+            return frac[i] - m0 * r + m0 * u + (m1 - m0) * u * u / (4.0 * r)
+    return f
 
 
 @jitable
-def opening_inverse(f, pos, frac, k):
-    """The smallest |x| [-] at which the table opens the fraction f in (0, 1]."""
+def opening_inverse(f, TP, TF, TN, c):
+    """The smallest |x| [-] at which spool c's table opens the fraction f in (0, 1] (the table
+    without the rounding of spool_opening)."""
+    pos, frac, k = TP[c], TF[c], TN[c]
     for j in range(1, k):
         if f <= frac[j] and frac[j] > frac[j - 1]:
             w = (f - frac[j - 1]) / (frac[j] - frac[j - 1])
             return pos[j - 1] + max(w, 0.0) * (pos[j] - pos[j - 1])
     return pos[k - 1]
+
+
+@jitable
+def ramp(x, band):
+    """max(x, 0) with its corner rounded over [0, band] (C1): x^2 / (2 band) there, x - band / 2
+    above; the relief and check laws use it so the stiff integrator sees no kink."""
+    if x <= 0.0:
+        return 0.0
+    if x < band:
+        return 0.5 * x * x / band
+    return x - 0.5 * band
 
 
 @jitable
@@ -184,9 +213,10 @@ def load_sensing(k_in, p_fed, comp, p_ls, G):
                     ddem += k_in[c] * dr
         p = p_ls + d
         sup, dsup = pump_supply(p, G)
-        if p > G[G_MAIN]:
-            sup -= (p - G[G_MAIN]) / G[G_OVR]
-            dsup -= 1.0 / G[G_OVR]
+        x = p - G[G_MAIN]
+        if x > 0.0:
+            sup -= ramp(x, RELIEF_BAND) / G[G_OVR]
+            dsup -= min(x / RELIEF_BAND, 1.0) / G[G_OVR]
         g = dem - sup
         if it == 0:
             if g <= 0.0:
@@ -199,11 +229,13 @@ def load_sensing(k_in, p_fed, comp, p_ls, G):
             hi = d
         else:
             lo = d
-        if hi - lo < 1e-9 or abs(g) < 1e-16:
-            return d
         slope = ddem - dsup
         nd = d - g / slope if slope > 0.0 else 0.5 * (lo + hi)
-        d = nd if lo < nd < hi else 0.5 * (lo + hi)
+        if not lo < nd < hi:
+            nd = 0.5 * (lo + hi)
+        if abs(nd - d) < 1e-7 or hi - lo < 1e-7:  # Pa: far below any pressure that matters
+            return nd
+        d = nd
     return d
 
 
@@ -215,27 +247,33 @@ def hydraulic_rhs(y, xc, dy, aux, a, ws):
     the machine's numbers (backhoe.sim.hydraulic.HydArgs); rigid_plant(q, qd, g, M, b) fills
     M (3, 3) and b = C qd + G (3,) of the plant, rigid_unit(...) those of a unit payload mass
     (both defined where this body is compiled: see BODY_MARKER); ws is scratch space."""
-    G, C = a.G, a.C
-    M, b, Mu, bu = ws.M, ws.b, ws.Mu, ws.bu
+    # every record field once into a local: each access of a field takes a reference count
+    G, C, TP, TF, TN = a.G, a.C, a.TP, a.TF, a.TN
+    off, geo, gv, la = a.off, a.geo, a.g, a.la
+    soil, loads, stops, eps = a.soil, a.loads, a.stops, a.eps
+    visc, coul, lo, hi, stop_k, stop_c = a.visc, a.coul, a.lo, a.hi, a.sk, a.sc
+    M, b, Mu, bu, e, keep = ws.M, ws.b, ws.Mu, ws.bu, ws.e, ws.keep
+    Msave, bsave, reuse, warm, fl = ws.Msave, ws.bsave, ws.reuse, ws.warm, ws.fl
     q, v = y[IQ : IQ + 3], y[IV : IV + 3]
-    sa, sb, sc, da, db, dc = cylinder_state(
-        q[0] + a.off[0], q[1] + a.off[1], q[2] + a.off[2], a.geo
-    )
+    sa, sb, sc, da, db, dc = cylinder_state(q[0] + off[0], q[1] + off[1], q[2] + off[2], geo)
     s = (sa, sb, sc)
     arm = (da, db, dc)
     beta, dp_lin, pt, pv = G[G_BETA], G[G_DPLIN], G[G_PT], G[G_PVAP]
     for j in range(aux.shape[0]):
         aux[j] = 0.0
-    k_in, p_fed, comp, sd = ws.k_in, ws.p_fed, ws.comp, ws.sd
+    k_in, p_fed, comp, sd, fo = ws.k_in, ws.p_fed, ws.comp, ws.sd, ws.fo
+    kroot = math.sqrt(2.0 / G[G_RHO])
     p_ls = 0.0
     any_open = False
+    regime = 0.0  # which corners of the laws the state is at (see ros2_step)
     for c in range(3):
         sd[c] = arm[c] * v[c]
         pc, pr = max(y[IPC + c], pv), max(y[IPR + c], pv)
         x = min(max(y[IX + c], -1.0), 1.0)
-        f = spool_opening(abs(x), a.TP[c], a.TF[c], a.TN[c])
+        f = spool_opening(abs(x), TP, TF, TN, c)
+        fo[c] = f
         area = f * (C[c, C_APA] if x > 0 else C[c, C_APB])
-        k_in[c] = C[c, C_CD] * area * math.sqrt(2.0 / G[G_RHO]) if x != 0.0 else 0.0
+        k_in[c] = C[c, C_CD] * area * kroot if x != 0.0 else 0.0
         p_fed[c] = pc if x > 0 else pr
         comp[c] = C[c, C_COMP]
         if k_in[c] > 0.0:
@@ -246,13 +284,13 @@ def hydraulic_rhs(y, xc, dy, aux, a, ws):
     p_ls = min(p_ls, min(G[G_PMAX], G[G_MAIN]))
     delta = load_sensing(k_in, p_fed, comp, p_ls, G) if any_open else G[G_MARGIN]
     pp = p_ls + delta
-    q_main = max(pp - G[G_MAIN], 0.0) / G[G_OVR]
-    kroot = math.sqrt(2.0 / G[G_RHO])
+    q_main = ramp(pp - G[G_MAIN], RELIEF_BAND) / G[G_OVR]
     q_sec = 0.0
+    weight = 1.0
     for c in range(3):
         pc, pr = max(y[IPC + c], pv), max(y[IPR + c], pv)
         x = min(max(y[IX + c], -1.0), 1.0)
-        f = spool_opening(abs(x), a.TP[c], a.TF[c], a.TN[c])
+        f = fo[c]
         q_in = 0.0
         if k_in[c] > 0.0:
             drop = pp - p_fed[c]
@@ -270,10 +308,10 @@ def hydraulic_rhs(y, xc, dy, aux, a, ws):
             q_ret = C[c, C_CD] * f * C[c, C_AAT] * kroot * root_flow(pc - pt, dp_lin)[0]
             qc, qr = -q_ret, q_in
             p_ret = pc
-        rel_c = max(pc - C[c, C_PORTC], 0.0) / G[G_OVR]
-        rel_r = max(pr - C[c, C_PORTR], 0.0) / G[G_OVR]
-        chk_c = max(pt - G[G_CRACK] - pc, 0.0) / G[G_CGRAD]
-        chk_r = max(pt - G[G_CRACK] - pr, 0.0) / G[G_CGRAD]
+        rel_c = ramp(pc - C[c, C_PORTC], RELIEF_BAND) / G[G_OVR]
+        rel_r = ramp(pr - C[c, C_PORTR], RELIEF_BAND) / G[G_OVR]
+        chk_c = ramp(pt - G[G_CRACK] - pc, CHECK_BAND) / G[G_CGRAD]
+        chk_r = ramp(pt - G[G_CRACK] - pr, CHECK_BAND) / G[G_CGRAD]
         q_int = C[c, C_KI] * (pc - pr)
         qc += chk_c - rel_c - q_int - C[c, C_KE] * pc
         qr += chk_r - rel_r + q_int - C[c, C_KE] * pr
@@ -290,71 +328,96 @@ def hydraulic_rhs(y, xc, dy, aux, a, ws):
             cav += -dpr * vr / beta * (pt - pv)
             dpr = 0.0
         dy[IPC + c], dy[IPR + c] = dpc, dpr
+        bits = (1.0 if q_in > 0.0 else 0.0) + (2.0 if x < 0 else 0.0)
+        bits += (4.0 if chk_c > 0.0 else 0.0) + (8.0 if chk_r > 0.0 else 0.0)
+        bits += (16.0 if rel_c > 0.0 else 0.0) + (32.0 if rel_r > 0.0 else 0.0)
+        bits += 64.0 if abs(sd[c]) < 5.0 * G[G_FEPS] else 0.0
+        bits += 128.0 if cav > 0.0 or abs(p_ret - pt) < dp_lin else 0.0
+        regime += bits * weight
+        weight *= 256.0
         dy[IX + c] = (xc[c] - y[IX + c]) / C[c, C_TAU]
         u = sd[c]
-        fr = C[c, C_FC] + (C[c, C_FS] - C[c, C_FC]) * math.exp(-((u / C[c, C_VS]) ** 2))
+        fr = C[c, C_FC] + (C[c, C_FS] - C[c, C_FC]) * math.exp(-(u / C[c, C_VS]) * (u / C[c, C_VS]))
         fr = fr * math.tanh(u / G[G_FEPS]) + C[c, C_CV] * u
         fp = pc * ac - pr * ar
         aux[A_F + c] = fp - fr
         aux[A_TAU + c] = (fp - fr) * arm[c]
         aux[A_RELIEF + c] = rel_c + rel_r
-        P = aux[A_POW:]
         if q_in > 0.0:
-            P[P_THROTTLE] += (pp - p_fed[c]) * q_in
-        P[P_THROTTLE] += (p_ret - pt) * q_ret
-        P[P_RELIEF] += (pc - pt) * rel_c + (pr - pt) * rel_r
-        P[P_MAKEUP] += (pt - pc) * chk_c + (pt - pr) * chk_r + cav
-        P[P_LEAK] += (pc - pr) * q_int + C[c, C_KE] * (pc * pc + pr * pr)
-        P[P_COMPRESS] += pc * vc / beta * dpc + pr * vr / beta * dpr
-        P[P_ACT] += fp * u
-        P[P_CFRIC] += fr * u
+            aux[A_POW + P_THROTTLE] += (pp - p_fed[c]) * q_in
+        aux[A_POW + P_THROTTLE] += (p_ret - pt) * q_ret
+        aux[A_POW + P_RELIEF] += (pc - pt) * rel_c + (pr - pt) * rel_r
+        aux[A_POW + P_MAKEUP] += (pt - pc) * chk_c + (pt - pr) * chk_r + cav
+        aux[A_POW + P_LEAK] += (pc - pr) * q_int + C[c, C_KE] * (pc * pc + pr * pr)
+        aux[A_POW + P_COMPRESS] += pc * vc / beta * dpc + pr * vr / beta * dpr
+        aux[A_POW + P_ACT] += fp * u
+        aux[A_POW + P_CFRIC] += fr * u
     q_pump = q_sec + q_main
     aux[A_PP], aux[A_QP], aux[A_MAIN] = pp, q_pump, q_main
-    P = aux[A_POW:]
-    P[P_HYD] = pp * q_pump
-    P[P_SHAFT] = pp * q_pump / (G[G_ETAV] * G[G_ETAM])
-    P[P_RELIEF] += pp * q_main
-    # the rigid machine, its friction and end-stops, the soil
-    rigid_plant(q, v, a.g, M, b)
-    e = ws.e
-    tg0 = tg1 = tg2 = 0.0
-    rate = m_rate = 0.0
-    if a.soil:
-        tg0, tg1, tg2, sfx, sfy, rate, m_rate, bt = soil_on_tip(
-            q[0] + a.off[0], q[1] + a.off[1], q[2] + a.off[2], v[0], v[1], v[2], y[IPAY],
-            y[IMOB], a.la[0], a.la[1], a.la[2], a.P, a.px, a.py, ws.warm[0],
+    regime += 16777216.0 * ((1.0 if delta < G[G_MARGIN] else 0.0)
+                         + (2.0 if pp > G[G_PMAX] - G[G_BAND] else 0.0)
+                         + (4.0 if q_main > 0.0 else 0.0))  # fmt: skip
+    ws.regime[0] = regime
+    aux[A_POW + P_HYD] = pp * q_pump
+    aux[A_POW + P_SHAFT] = pp * q_pump / (G[G_ETAV] * G[G_ETAM])
+    aux[A_POW + P_RELIEF] += pp * q_main
+    # the rigid machine, its friction and end-stops, the soil: none depends on the pressures,
+    # so the Jacobian's pressure columns reuse them (reuse)
+    if reuse[0] > 0.0:
+        for r in range(3):
+            b[r] = bsave[r]
+            for k in range(3):
+                M[r, k] = Msave[r, k]
+        tg0, tg1, tg2, sfx, sfy, rate, m_rate, bt = (
+            keep[0], keep[1], keep[2], keep[3], keep[4], keep[5], keep[6], keep[7]
         )  # fmt: skip
-        if math.isfinite(bt):
-            ws.warm[0] = bt
-        if y[IPAY] >= a.capacity:
-            rate = 0.0
-        mass = a.density * y[IPAY]
-        if mass > 0.0:
-            rigid_unit(q, v, a.g, Mu, bu)
-            for r in range(3):
-                b[r] += mass * bu[r]
-                for k in range(3):
-                    M[r, k] += mass * Mu[r, k]
-        aux[A_SFX], aux[A_SFY], aux[A_BETA] = sfx, sfy, bt
-    elif a.loads:  # the cycle segment's constant tip load (fx, fy) in the digging plane [N]
-        tg0, tg1, tg2 = tip_force_torques(
-            q[0] + a.off[0], q[1] + a.off[1], q[2] + a.off[2], a.la[0], a.la[1], a.la[2],
-            ws.fl[0], ws.fl[1],
-        )  # fmt: skip
-        aux[A_SFX], aux[A_SFY] = ws.fl[0], ws.fl[1]
+    else:
+        rigid_plant(q, v, gv, M, b)
+        tg0 = tg1 = tg2 = sfx = sfy = 0.0
+        rate = m_rate = 0.0
+        bt = math.nan
+        if soil:
+            tg0, tg1, tg2, sfx, sfy, rate, m_rate, bt = soil_on_tip(
+                q[0] + off[0], q[1] + off[1], q[2] + off[2], v[0], v[1], v[2], y[IPAY],
+                y[IMOB], la[0], la[1], la[2], a.P, a.px, a.py, warm[0],
+            )  # fmt: skip
+            if math.isfinite(bt):
+                warm[0] = bt
+            if y[IPAY] >= a.capacity:
+                rate = 0.0
+            mass = a.density * y[IPAY]
+            if mass > 0.0:
+                rigid_unit(q, v, gv, Mu, bu)
+                for r in range(3):
+                    b[r] += mass * bu[r]
+                    for k in range(3):
+                        M[r, k] += mass * Mu[r, k]
+        elif loads:  # the cycle segment's constant tip load (fx, fy) in the digging plane [N]
+            tg0, tg1, tg2 = tip_force_torques(
+                q[0] + off[0], q[1] + off[1], q[2] + off[2], la[0], la[1], la[2],
+                fl[0], fl[1],
+            )  # fmt: skip
+            sfx, sfy = fl[0], fl[1]
+        for r in range(3):
+            bsave[r] = b[r]
+            for k in range(3):
+                Msave[r, k] = M[r, k]
+        keep[0], keep[1], keep[2], keep[3], keep[4] = tg0, tg1, tg2, sfx, sfy
+        keep[5], keep[6], keep[7] = rate, m_rate, bt
+    aux[A_SFX], aux[A_SFY], aux[A_BETA] = sfx, sfy, bt
     tg = (tg0, tg1, tg2)
     for j in range(3):
-        fric = a.visc[j] * v[j] + a.coul[j] * math.tanh(v[j] / a.eps)
+        fric = visc[j] * v[j] + coul[j] * math.tanh(v[j] / eps)
         stop = 0.0
-        if a.stops:
-            if q[j] > a.hi[j]:
-                stop = -a.sk[j] * (q[j] - a.hi[j]) - a.sc[j] * v[j]
-            elif q[j] < a.lo[j]:
-                stop = a.sk[j] * (a.lo[j] - q[j]) - a.sc[j] * v[j]
+        if stops:
+            if q[j] > hi[j]:
+                stop = -stop_k[j] * (q[j] - hi[j]) - stop_c[j] * v[j]
+            elif q[j] < lo[j]:
+                stop = stop_k[j] * (lo[j] - q[j]) - stop_c[j] * v[j]
         e[j] = aux[A_TAU + j] - fric + stop + tg[j] - b[j]
-        P[P_JFRIC] += fric * v[j]
-        P[P_STOPS] -= stop * v[j]
-        P[P_SOIL] -= tg[j] * v[j]
+        aux[A_POW + P_JFRIC] += fric * v[j]
+        aux[A_POW + P_STOPS] -= stop * v[j]
+        aux[A_POW + P_SOIL] -= tg[j] * v[j]
     # qdd = M^-1 e (M symmetric positive definite: Gaussian elimination without pivoting)
     for r in range(3):
         for j in range(r + 1, 3):
@@ -376,24 +439,29 @@ def hydraulic_rhs(y, xc, dy, aux, a, ws):
 @jitable
 def jacobian(y, xc, f0, Jm, cols, a, ws):
     """Jm (NY, NY): the finite-difference Jacobian of hydraulic_rhs at y in the columns with
-    cols[j] > 0 (zero elsewhere); f0 = hydraulic_rhs(y)."""
+    cols[j] > 0 (zero elsewhere); f0 = hydraulic_rhs(y), whose rigid part (saved by that call)
+    the pressure columns reuse, so they are taken first."""
     yp, fp, aux = ws.yp, ws.fp, ws.aux2
     for j in range(NY):
         yp[j] = y[j]
-    warm = ws.warm[0]
-    for j in range(NY):
         for i in range(NY):
             Jm[i, j] = 0.0
-        if cols[j] <= 0:
-            continue
-        scale = 1e6 if IPC <= j < IX else 1.0  # pressures [Pa] against rates [rad/s]
-        h = 1e-7 * (abs(y[j]) + scale)
-        yp[j] = y[j] + h
-        ws.warm[0] = warm
-        hydraulic_rhs(yp, xc, fp, aux, a, ws)
-        for i in range(NY):
-            Jm[i, j] = (fp[i] - f0[i]) / h
-        yp[j] = y[j]
+    warm = ws.warm[0]
+    for sweep in range(2):  # the pressures (rigid part reused), then every other column
+        for j in range(NY):
+            pressure = IPC <= j < IX
+            if cols[j] <= 0 or pressure != (sweep == 0):
+                continue
+            scale = 1e6 if pressure else 1.0  # pressures [Pa] against rates [rad/s]
+            h = 1e-7 * (abs(y[j]) + scale)
+            yp[j] = y[j] + h
+            ws.warm[0] = warm
+            ws.reuse[0] = 1.0 if pressure else 0.0
+            hydraulic_rhs(yp, xc, fp, aux, a, ws)
+            ws.reuse[0] = 0.0
+            for i in range(NY):
+                Jm[i, j] = (fp[i] - f0[i]) / h
+            yp[j] = y[j]
     ws.warm[0] = warm
 
 
@@ -439,17 +507,32 @@ def lu_solve(W, piv, r, out):
 def ros2_step(y, xc, i_next, h, f0, a, ws):
     """y advanced by one ROS2 step of h [s] in place, from f0 = hydraulic_rhs(y, xc); the second
     stage (at the end of the step) runs under xc held (a.hold) or under the command of sample
-    i_next at the stage's state (a continuous controller)."""
+    i_next at the stage's state (a continuous controller).
+
+    The Jacobian has columns only for the stiff block S = (qd, p) (a.cols), so W = I - gamma h J
+    is solved by blocks: k_S from the 9 x 9 system, the other components explicitly."""
     Jm, W, piv, k1, k2, y1, f1, r = ws.J, ws.W, ws.piv, ws.k1, ws.k2, ws.y1, ws.f1, ws.r
     xc2 = ws.xc2
-    jacobian(y, xc, f0, Jm, a.cols, a, ws)
     g = GAMMA * h
-    for i in range(NY):
-        for j in range(NY):
-            W[i, j] = -g * Jm[i, j]
-        W[i, i] += 1.0
-    lu_factor(W, piv)
-    lu_solve(W, piv, f0, k1)
+    # W (and its LU) is kept while the state stays at the same corners of the laws (checks,
+    # reliefs, spool edges, the friction's stiff band, saturation: ws.regime at y), for at most
+    # JACOBIAN_REUSE steps of about the same h: a W-method is second order for any W, and the stiff
+    # rates change little within one regime
+    jr = ws.jrec
+    base = ws.regime[0]  # set by the evaluation of f0 at y
+    if not (base == jr[0] and jr[1] < JACOBIAN_REUSE and abs(h - jr[2]) <= 1e-3 * h):
+        jacobian(y, xc, f0, Jm, a.cols, a, ws)
+        for i in range(NS):
+            for j in range(NS):
+                W[i, j] = -g * Jm[IV + i, IV + j]
+            W[i, i] += 1.0
+        lu_factor(W, piv)
+        jr[0], jr[1], jr[2] = base, 0.0, h
+    jr[1] += 1.0
+    g = (
+        GAMMA * jr[2]
+    )  # the W in use: I - gamma h' J with h' within 0.1 % of h (any W keeps order 2)
+    block_solve(W, piv, Jm, g, f0, k1, ws.kS)
     for i in range(NY):
         y1[i] = y[i] + h * k1[i]
     if a.hold:
@@ -462,7 +545,7 @@ def ros2_step(y, xc, i_next, h, f0, a, ws):
     hydraulic_rhs(y1, xc2, f1, ws.aux2, a, ws)
     for i in range(NY):
         r[i] = f1[i] - 2.0 * k1[i]
-    lu_solve(W, piv, r, k2)
+    block_solve(W, piv, Jm, g, r, k2, ws.kS)
     for i in range(NY):
         y[i] += h * (1.5 * k1[i] + 0.5 * k2[i])
     pv = a.G[G_PVAP]
@@ -470,6 +553,20 @@ def ros2_step(y, xc, i_next, h, f0, a, ws):
         y[IPC + c] = max(y[IPC + c], pv)
         y[IPR + c] = max(y[IPR + c], pv)
         y[IX + c] = min(max(y[IX + c], -1.0), 1.0)
+
+
+@jitable
+def block_solve(W, piv, Jm, g, rhs, out, kS):
+    """out = (I - g J)^-1 rhs for J nonzero only in the columns of S = [IV, IV + NS), with W the
+    factored I - g J_SS."""
+    lu_solve(W, piv, rhs[IV : IV + NS], kS)
+    for i in range(NY):
+        acc = 0.0
+        for j in range(NS):
+            acc += Jm[i, IV + j] * kS[j]
+        out[i] = rhs[i] + g * acc
+    for j in range(NS):
+        out[IV + j] = kS[j]
 
 
 @jitable
@@ -483,7 +580,7 @@ def servo_law(y, qr, qdr, ql, qdl, out, a):
     the spool opening x_d (the overlap compensated through the opening table); plus kv (v -
     sdot) (velocity loop); the command is x_d + kx (x_d - x) on the measured spool x, which
     shortens the spool's lag to tau / (1 + kx) and crosses the overlap faster."""
-    G, C = a.G, a.C
+    G, C, TP, TF, TN = a.G, a.C, a.TP, a.TF, a.TN
     off, geo = a.off, a.geo
     s = cylinder_state(y[0] + off[0], y[1] + off[1], y[2] + off[2], geo)
     sr = cylinder_state(qr[0] + off[0], qr[1] + off[1], qr[2] + off[2], geo)
@@ -499,10 +596,10 @@ def servo_law(y, qr, qdr, ql, qdl, out, a):
         ramp = min(abs(vcmd) / SERVO_DEADBAND_VELOCITY, 1.0)
         if vcmd > 0.0:
             share = C[c, C_AC] * vcmd / (C[c, C_CD] * C[c, C_APA] * full)
-            x = ramp * opening_inverse(min(share, 1.0), a.TP[c], a.TF[c], a.TN[c])
+            x = ramp * opening_inverse(min(share, 1.0), TP, TF, TN, c)
         elif vcmd < 0.0:
             share = -C[c, C_AR] * vcmd / (C[c, C_CD] * C[c, C_APB] * full)
-            x = -ramp * opening_inverse(min(share, 1.0), a.TP[c], a.TF[c], a.TN[c])
+            x = -ramp * opening_inverse(min(share, 1.0), TP, TF, TN, c)
         x += C[c, C_KV] * (vcmd - sd)
         x += C[c, C_KX] * (x - y[IX + c])  # on the measured spool: its lag shortened
         out[c] = min(max(x, -1.0), 1.0)
