@@ -1,5 +1,9 @@
 """``backhoe simulate``: forward simulation of a cycle under a controller, or a passive run.
 
+``--actuation torque`` (the default) drives the joints with ideal torques; ``--actuation
+hydraulic`` drives them through the machine's ``[circuit]`` (valve servo on a cycle, a spool log
+with ``--spools``, or every spool held at zero with ``--passive``).
+
 Wired into :func:`backhoe.cli.main.build_parser` with ``add_parsers(sub)``. Parses, calls
 :func:`backhoe.simulate`, prints; no physics here. Degrees appear only with ``--deg`` (passive
 initial state) and are converted at once. Bad input raises :class:`~backhoe.errors.InputError`
@@ -26,17 +30,20 @@ from backhoe.errors import InputError
 from backhoe.machines import load_machine
 from backhoe.model.files import read_toml_path
 from backhoe.report import simulation as simreport
+from backhoe.sim.hydraulic import HYDRAULIC_CONTROLLERS, HYDRAULIC_INTEGRATORS, SERVO_GAINS
 from backhoe.sim.setup import (
     MAX_GAINS_BYTES,
     MAX_NUMPY_STEPS,
     MAX_SAMPLES,
     cycle_duration_bound,
 )
-from backhoe.sim.simulate import INTEGRATORS, TRACKING_TOLERANCE, simulate
+from backhoe.sim.simulate import ACTUATIONS, INTEGRATORS, TRACKING_TOLERANCE, simulate
 
 __all__ = ["add_parsers", "cmd_simulate"]
 
 _GAIN_KEYS = ("kp", "kd", "ki", "swing_kp", "swing_kd")
+_SERVO_KEYS = tuple(SERVO_GAINS)  # kp [1/s], kv [1/(m/s)], kx [-]
+_ALL_INTEGRATORS = tuple(dict.fromkeys(INTEGRATORS + HYDRAULIC_INTEGRATORS))
 
 
 def add_parsers(sub) -> None:
@@ -48,16 +55,38 @@ def add_parsers(sub) -> None:
     s.add_argument("--machine", required=True, help="preset name (e.g. mini-backhoe) or TOML file")
     s.add_argument("--cycle", help="built-in cycle (e.g. paper-dig) or TOML cycle file to follow")
     s.add_argument(
+        "--actuation",
+        default="torque",
+        choices=ACTUATIONS,
+        help="torque: ideal joint torques (default); hydraulic: the machine's [circuit] drives "
+        "the cylinders",
+    )
+    s.add_argument(
         "--controller",
-        choices=CONTROLLERS,
-        help="control law (default computed-torque; not with --passive)",
+        choices=CONTROLLERS + HYDRAULIC_CONTROLLERS,
+        help="control law (default computed-torque, or valve-servo with --actuation hydraulic; "
+        "not with --passive or --spools)",
+    )
+    s.add_argument(
+        "--spools",
+        metavar="FILE",
+        help="hydraulic only: drive the valves open loop from a spool log (.toml or .csv); "
+        "a --cycle then gives the start pose and the reference; without one the run lasts the "
+        "log (or --duration)",
+    )
+    s.add_argument(
+        "--pressure0",
+        choices=("static", "tank"),
+        help="hydraulic only: chamber pressures at the start, static (hold the start pose "
+        "against gravity; default) or tank (zero gauge)",
     )
     s.add_argument(
         "--passive",
         action="store_true",
-        help="no actuator torque: free motion from --q0/--qd0 over --duration",
+        help="no actuator torque (hydraulic: every spool held at zero): free motion from "
+        "--q0/--qd0 over --duration",
     )
-    s.add_argument("--duration", type=float, help="passive run: simulated time [s]")
+    s.add_argument("--duration", type=float, help="passive or --spools run: simulated time [s]")
     s.add_argument(
         "--q0",
         type=float,
@@ -76,22 +105,33 @@ def add_parsers(sub) -> None:
         help="with --soil (default mckyes)",
     )
     s.add_argument("--terrain", help="with --soil: 'flat:H' or 'profile:x0,y0,x1,y1,...' [m]")
-    s.add_argument("--integrator", default="rk4", choices=INTEGRATORS)
+    s.add_argument(
+        "--integrator",
+        default=None,
+        choices=_ALL_INTEGRATORS,
+        help="default rk4 (torque) or ros2 (hydraulic); ros2 is for hydraulic runs only",
+    )
     s.add_argument(
         "--dt", type=float, default=1e-3, help="control and output step [s] (default 0.001)"
     )
     for name, what in (
-        ("kp", "proportional"),
+        ("kp", "proportional (valve-servo: position loop [1/s])"),
         ("kd", "derivative"),
         ("ki", "integral (cylinder-pid)"),
+        ("kv", "valve-servo velocity [1/(m/s)]"),
+        ("kx", "valve-servo spool-position feedback [-]"),
     ):
         s.add_argument(
             f"--{name}",
             type=float,
             nargs="+",
-            help=f"{what} gain: one value or one per joint (per cylinder for cylinder-pid)",
+            help=f"{what} gain: one value or one per joint (per cylinder for cylinder-pid "
+            "and valve-servo)",
         )
-    s.add_argument("--gains", help="TOML file with gains kp, kd, ki (the flags override it)")
+    s.add_argument(
+        "--gains",
+        help="TOML file with gains kp, kd, ki (valve-servo: kp, kv, kx; the flags override it)",
+    )
     s.add_argument(
         "--mass-error",
         type=float,
@@ -137,14 +177,14 @@ def _vector(name, values, n, machine, scale=1.0):
     return floats(name, values, n, machine.name, machine.joint_names) * scale
 
 
-def _gains_file(path) -> dict:
+def _gains_file(path, keys) -> dict:
     p = Path(path)
     data = read_toml_path(p, source=f"`--gains` file {str(p)!r}", kind="gains", error=InputError,
                           limit=MAX_GAINS_BYTES)  # fmt: skip
-    unknown = sorted(set(data) - set(_GAIN_KEYS))
+    unknown = sorted(set(data) - set(keys))
     if unknown:
         raise InputError(
-            f"`--gains` file {str(p)!r}: unknown key(s) {unknown}; expected {', '.join(_GAIN_KEYS)}"
+            f"`--gains` file {str(p)!r}: unknown key(s) {unknown}; expected {', '.join(keys)}"
         )
     out = {}
     for k, v in data.items():
@@ -161,13 +201,20 @@ def _gains_file(path) -> dict:
 
 def _gains(args, controller, machine):
     """The gains dict for make_controller (None for the defaults), checked for length."""
-    gains = _gains_file(args.gains) if args.gains else {}
-    for k in ("kp", "kd", "ki"):
+    servo = controller in HYDRAULIC_CONTROLLERS
+    keys = _SERVO_KEYS if servo else _GAIN_KEYS
+    gains = _gains_file(args.gains, keys) if args.gains else {}
+    for k in ("kp", "kd", "ki", "kv", "kx"):
         if getattr(args, k) is not None:
+            if k not in keys:
+                raise InputError(
+                    f"`--{k}` is not a gain of controller {controller!r}; its gains are "
+                    f"{', '.join(k for k in keys if not k.startswith('swing'))}"
+                )
             gains[k] = list(getattr(args, k))
     if not gains:
         return None
-    if controller == "cylinder-pid":
+    if controller == "cylinder-pid" or servo:
         size, unit = 3, "cylinder: boom, arm, bucket"
     else:
         size, unit = machine.n, f"joint: {', '.join(machine.joint_names)}"
@@ -204,9 +251,8 @@ def _heavier_bucket(machine, kg: float):
     return machine.replace(mass=mass)
 
 
-def cmd_simulate(args) -> int:
-
-    machine = load_machine(args.machine)
+def _initial_state(args, machine):
+    """(q0, qd0) [rad, rad/s] from the flags (None when not given), after the common checks."""
     n = machine.n
     _finite("dt", args.dt, positive=True)
     _finite("duration", args.duration, positive=True)
@@ -226,44 +272,97 @@ def cmd_simulate(args) -> int:
     qd0 = None if args.qd0 is None else _vector("qd0", args.qd0, n, machine, scale)
     if args.deg and q0 is None and qd0 is None:
         raise InputError("`--deg` applies to `--q0`/`--qd0`; none given")
+    return q0, qd0
 
+
+def _tuning_flags(args) -> list[str]:
+    flags = [
+        f"--{k}" for k in ("kp", "kd", "ki", "kv", "kx", "gains") if getattr(args, k) is not None
+    ]
+    if args.mass_error:
+        flags.append("--mass-error")
+    if args.noise:
+        flags.append("--noise")
+    return flags
+
+
+def _hydraulic_flags(args) -> None:
+    """Refuse the flags of one actuation given with the other."""
+    if args.actuation == "hydraulic":
+        for flag, given in (("--mass-error", args.mass_error), ("--noise", args.noise)):
+            if given:
+                raise InputError(
+                    f"`{flag}` is for --actuation torque (the valve servo has no model of the "
+                    "machine and the hydraulic run no measurement noise)"
+                )
+        return
+    for flag, given in (("--spools", args.spools), ("--pressure0", args.pressure0)):
+        if given:
+            raise InputError(
+                f"`{flag}` drives or starts the circuit: it needs `--actuation hydraulic`"
+            )
+    if args.integrator in HYDRAULIC_INTEGRATORS and args.integrator not in INTEGRATORS:
+        raise InputError(
+            f"`--integrator {args.integrator}` is for --actuation hydraulic; torque runs take "
+            f"{', '.join(INTEGRATORS)}"
+        )
+
+
+def _controller(args, machine, q0):
+    """(controller, cycle) for simulate: None/None passive; a spool-log path with --spools."""
     if args.passive:
         if args.cycle:
             raise InputError("`--passive` runs without a cycle; drop `--cycle` (or `--passive`)")
-        if args.controller:
-            raise InputError("`--passive` applies no control; drop `--controller`")
-        ctrl_flags = [
-            f"--{k.replace('_', '-')}"
-            for k in ("kp", "kd", "ki", "gains")
-            if getattr(args, k) is not None
-        ]
-        if args.mass_error:
-            ctrl_flags.append("--mass-error")
-        if args.noise:
-            ctrl_flags.append("--noise")
-        if ctrl_flags:
-            raise InputError(f"{', '.join(ctrl_flags)} tune a controller; a passive run has none")
+        if args.controller or args.spools:
+            raise InputError(
+                f"`--passive` applies no control; drop `--{'controller' if args.controller else 'spools'}`"
+            )
+        flags = _tuning_flags(args)
+        if flags:
+            raise InputError(f"{', '.join(flags)} tune a controller; a passive run has none")
         if args.duration is None:
             raise InputError("a passive run needs `--duration` [s]")
         if q0 is None:
             raise InputError(f"a passive run needs `--q0` ({', '.join(machine.joint_names)})")
-        controller = None
-    else:
-        if not args.cycle:
+        return None, None
+    if args.spools:
+        if args.controller:
+            raise InputError("`--spools` is the controller (open loop); drop `--controller`")
+        flags = _tuning_flags(args)
+        if flags:
+            raise InputError(f"{', '.join(flags)} tune a controller; a spool log has no gains")
+        if args.cycle and args.duration is not None:
+            raise InputError("`--duration` with `--spools` is for a run without a cycle")
+        if not args.cycle and q0 is None:
             raise InputError(
-                "state a cycle to follow (`--cycle paper-dig`) or ask for a passive run "
-                "(`--passive --duration S --q0 ...`)"
+                f"`--spools` without `--cycle` needs `--q0` ({', '.join(machine.joint_names)})"
             )
-        if args.duration is not None:
-            raise InputError("`--duration` is for passive runs; a cycle sets its own duration")
-        controller = args.controller or "computed-torque"
-    _sample_count(machine, args)
-    gains = None if controller is None else _gains(args, controller, machine)
-    model = _heavier_bucket(machine, args.mass_error) if args.mass_error else None
+        return args.spools, args.cycle
+    if not args.cycle:
+        raise InputError(
+            "state a cycle to follow (`--cycle paper-dig`) or ask for a passive run "
+            "(`--passive --duration S --q0 ...`)"
+        )
+    if args.duration is not None:
+        raise InputError("`--duration` is for passive runs; a cycle sets its own duration")
+    default = "valve-servo" if args.actuation == "hydraulic" else "computed-torque"
+    return args.controller or default, args.cycle
 
+
+def cmd_simulate(args) -> int:
+
+    machine = load_machine(args.machine)
+    q0, qd0 = _initial_state(args, machine)
+    _hydraulic_flags(args)
+    controller, cycle = _controller(args, machine, q0)
+    _sample_count(machine, args)
+    gains = None if controller is None or args.spools else _gains(args, controller, machine)
+    model = _heavier_bucket(machine, args.mass_error) if args.mass_error else None
+    hydraulic = args.actuation == "hydraulic"
+    extra = {"actuation": "hydraulic", "pressure0": args.pressure0} if hydraulic else {}
     result = simulate(
         machine,
-        args.cycle if controller else None,
+        cycle,
         controller=controller,
         soil=args.soil,
         dt=args.dt,
@@ -281,13 +380,21 @@ def cmd_simulate(args) -> int:
         end_stops=not args.no_end_stops,
         cycle_loads=not args.no_cycle_loads,
         tracking_tolerance=math.radians(args.tracking_tolerance),
+        **extra,
     )
-    cycle_name = args.cycle if controller else None
+    label = f"spool log {Path(args.spools).name!r}" if args.spools else controller
+    integrator = args.integrator or ("ros2" if hydraulic else "rk4")
+    _print(args, result, machine, cycle, label, integrator)
+    if result.success:
+        return 0
+    return 3 if np.all(result.outcomes.integration_ok) else 1
+
+
+def _print(args, result, machine, cycle_name, controller, integrator) -> None:
     files = []
     if args.out:
         out = out_dir(args.out)
-        steps = 1 + (2 if controller is None else 3) + (result.cylinder_force is not None)
-        with progress(steps, "report") as bar:
+        with progress(simreport.figure_count(result), "report") as bar:
             files = [simreport.write_sim_csv(result, machine, out / "simulation.csv")]
             bar("csv")
             files += simreport.write_sim_figures(
@@ -296,25 +403,28 @@ def cmd_simulate(args) -> int:
     if args.json:
         doc = simreport.sim_json(result, machine, cycle_name, controller)
         print(json.dumps(doc, allow_nan=False))
+        return
+    if controller is None:
+        what = "passive"
     else:
-        what = f"cycle '{cycle_name}' under {controller}" if controller else "passive"
-        verdict, rest = simreport.sim_summary(result, machine).split("\n", 1)
-        print(verdict)  # what went wrong comes first
-        print(f"{what}, integrator {args.integrator}, dt {args.dt:g} s")
-        print(rest)
-        if files:
-            print(f"\nReport written to {Path(args.out).resolve()}/:")
-            for f in files:
-                print(f"  {Path(f).name}")
-    if result.success:
-        return 0
-    return 3 if np.all(result.outcomes.integration_ok) else 1
+        what = f"cycle '{cycle_name}' under {controller}" if cycle_name else str(controller)
+    verdict, rest = simreport.sim_summary(result, machine).split("\n", 1)
+    print(verdict)  # what went wrong comes first
+    act = ", hydraulic actuation" if result.actuation == "hydraulic" else ""
+    print(f"{what}{act}, integrator {integrator}, dt {args.dt:g} s")
+    print(rest)
+    if files:
+        print(f"\nReport written to {Path(args.out).resolve()}/:")
+        for f in files:
+            print(f"  {Path(f).name}")
 
 
 def _sample_count(machine, args) -> None:
     """Refuse a run whose output would exceed MAX_SAMPLES, naming the flags to change."""
-    if args.passive:
+    if args.duration is not None:
         T, what, limit = args.duration, f"`--duration` {args.duration:g} s", MAX_NUMPY_STEPS
+    elif not args.cycle:
+        return  # a spool log's own length: simulate checks it
     else:
         T, what = cycle_duration_bound(machine, args.cycle), f"cycle {args.cycle!r}"
         limit = MAX_SAMPLES
@@ -322,5 +432,5 @@ def _sample_count(machine, args) -> None:
         raise InputError(
             f"{what} at `--dt` {args.dt:g} s asks for {T / args.dt:.3g} samples; the limit is "
             f"{limit:.3g}: raise `--dt`"
-            + (" or shorten `--duration`" if args.passive else " or shorten the cycle")
+            + (" or shorten `--duration`" if args.duration is not None else " or shorten the cycle")
         )

@@ -19,6 +19,7 @@ import numpy as np
 from backhoe.dynamics import api as dyn
 from backhoe.errors import InputError
 from backhoe.hydraulics.geometry import cylinder_kinematics
+from backhoe.report import hydraulic as hydreport
 from backhoe.report.common import (
     CYL_COLORS,
     CYLINDER_NAMES,
@@ -33,7 +34,7 @@ from backhoe.report.common import (
 )
 from backhoe.report.common import table as _table
 
-__all__ = ["sim_json", "write_sim_csv", "sim_summary", "write_sim_figures"]
+__all__ = ["sim_json", "write_sim_csv", "sim_summary", "write_sim_figures", "figure_count"]
 
 _FIELDS = ("t", "q", "qd", "qdd", "q_ref", "qd_ref", "tau", "tau_command", "cylinder_force",
            "soil_force", "payload_volume", "energy")  # fmt: skip
@@ -122,6 +123,10 @@ def sim_json(result, machine, cycle_name, controller) -> dict:
     cylinder and ``end_stop_share`` per joint, shares of the samples in [0, 1]); ``tracking_error_max`` per joint
     [rad] (null when passive); ``machine``, ``joint_names``, ``cycle``, ``controller`` (null when
     passive) and ``units``. Time-major lists of plain floats (a leading rollout axis if batched).
+    A hydraulic run adds ``actuation`` ("hydraulic"), ``pressure`` (N, 3, 2) [Pa] cap then rod,
+    ``spool`` and ``spool_command`` (N, 3) [-1..1], ``pump_pressure`` (N,) [Pa], ``pump_flow``
+    (N,) [m^3/s], ``relief_flow`` (N, 3) [m^3/s] and ``energy_audit`` {term: J}
+    (backhoe.sim.hydraulic.ENERGY_TERMS; a list of them if batched).
     """
     out = {"success": bool(result.success), "verdict": result.verdict}
     out["outcomes"] = outcomes_json(result.outcomes)
@@ -137,6 +142,11 @@ def sim_json(result, machine, cycle_name, controller) -> dict:
     out["cycle"] = None if cycle_name is None else str(cycle_name)
     out["controller"] = None if controller is None else str(controller)
     out["units"] = dict(_UNITS)
+    if hydreport.is_hydraulic(result):
+        out["actuation"] = "hydraulic"
+        out.update({k: _opt(getattr(result, k)) for k in hydreport.JSON_FIELDS})
+        out["energy_audit"] = hydreport.audit_json(result)
+        out["units"].update(hydreport.UNITS)
     return out
 
 
@@ -161,6 +171,8 @@ def _sim_columns(result, machine):
         cols += [(f"f_{c} [N]", result.cylinder_force[:, i]) for i, c in enumerate(CYLINDER_NAMES)]
     cols += [(f"soil_f{a} [N]", result.soil_force[:, i]) for i, a in enumerate("xyz")]
     cols += [("payload_volume [m^3]", result.payload_volume), ("energy [J]", result.energy)]
+    if hydreport.is_hydraulic(result):
+        cols += hydreport.columns(result)
     return cols
 
 
@@ -189,9 +201,14 @@ def sim_summary(result, machine) -> str:
     _single(result, "the summary")
     t = result.t
     passive = result.q_ref is None
+    hydraulic = hydreport.is_hydraulic(result)
+    kind = "closed-loop run"
+    if passive:
+        driven = hydraulic and bool(np.any(np.nan_to_num(result.spool_command) != 0))
+        kind = "open-loop run" if driven else "passive run"
     lines = [
         result.verdict,
-        f"{'passive run' if passive else 'closed-loop run'} of machine '{machine.name}': "
+        f"{kind} of machine '{machine.name}': "
         f"{t[-1] - t[0]:.3f} s, {t.size} samples"
         + (f" (step {t[1] - t[0]:.4g} s)" if t.size > 1 else ""),
         f"success: {'yes' if result.success else 'NO'} (integrator: {result.message})",
@@ -207,6 +224,9 @@ def sim_summary(result, machine) -> str:
             for i, j in enumerate(machine.joint_names)
         ]
         lines += _table(["joint", "max |e| [deg]", "at t [s]", "rms [deg]"], rows)
+    if hydraulic:
+        lines += hydreport.summary_lines(result, machine)
+    if not passive and not hydraulic:  # hydraulic: the command is the spools, not torques
         lines += ["", "joint torque, peak |value| (signed):"]
         rows = []
         for i, j in enumerate(machine.joint_names):
@@ -224,7 +244,7 @@ def sim_summary(result, machine) -> str:
         lines += _table(
             ["joint", "applied [kN m]", "at t [s]", "commanded [kN m]", "at t [s]"], rows
         )
-    if result.cylinder_force is not None and not passive:
+    if result.cylinder_force is not None and not passive and not hydraulic:
         f = np.where(finite[:, None], result.cylinder_force, 0.0)
         push, pull = _capacities(machine)
         lines += ["", "cylinder force (> 0 pushes) against the capacities at relief pressure:"]
@@ -420,7 +440,12 @@ def write_sim_figures(
     (applied and commanded cylinder forces with the push and pull capacities; machines with
     hydraulics only). Passive runs: ``joints.png`` (q and qd) and ``energy.png`` (kinetic,
     potential, total and its change). Both: ``soil.png`` (soil force and payload) when the run
-    met soil (a non-zero soil force or payload). ``progress``, if given, is called as
+    met soil (a non-zero soil force or payload). Hydraulic runs (see :mod:`.hydraulic`) draw no
+    torques.png or cylinders.png (the command is the spools) but add ``pressures.png`` (chamber
+    pressures against the port and main reliefs), ``spools.png`` (positions and commands),
+    ``pump.png`` (flow against the available flow, pressure against the cut-off and main
+    relief) and ``energy-flow.png`` (the energy audit from the pump shaft down, in kJ); a
+    hydraulic run without a cycle counts as passive here. ``progress``, if given, is called as
     ``progress(name)`` after each file; ``cycle_name`` and ``controller`` go into the titles.
     """
 
@@ -429,22 +454,39 @@ def write_sim_figures(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     passive = result.q_ref is None
+    torques = not passive and not hydreport.is_hydraulic(result)
 
     def title(fig, what):
         _title(fig, machine, what, cycle_name, None if passive else controller)
 
-    soil = bool(np.any(np.nan_to_num(result.soil_force) != 0)) or bool(
-        np.nanmax(result.payload_volume, initial=0.0) > 0
-    )
     makers = [
         ("tracking.png", None if passive else _fig_tracking),
         ("joints.png", _fig_joints if passive else None),
-        ("torques.png", None if passive else _fig_torques),
+        ("torques.png", _fig_torques if torques else None),
         (
             "cylinders.png",
-            _fig_cylinders if result.cylinder_force is not None and not passive else None,
+            _fig_cylinders if result.cylinder_force is not None and torques else None,
         ),
-        ("soil.png", _fig_soil if soil else None),
+        ("soil.png", _fig_soil if _met_soil(result) else None),
         ("energy.png", _fig_energy if passive else None),
     ]
+    if hydreport.is_hydraulic(result):
+        makers += list(hydreport.FIGURES)
     return save_figures(plt, makers, out, dpi, progress, result, machine, title)
+
+
+def _met_soil(result) -> bool:
+    return bool(np.any(np.nan_to_num(result.soil_force) != 0)) or bool(
+        np.nanmax(result.payload_volume, initial=0.0) > 0
+    )
+
+
+def figure_count(result) -> int:
+    """How many files ``simulation.csv`` plus :func:`write_sim_figures` write for this result
+    (for a progress bar)."""
+    passive = result.q_ref is None
+    hydraulic = hydreport.is_hydraulic(result)
+    torques = not passive and not hydraulic
+    count = 1 + (2 if passive else 1) + _met_soil(result)
+    count += torques * (1 + (result.cylinder_force is not None))
+    return count + hydraulic * len(hydreport.FIGURES)
