@@ -69,7 +69,9 @@ def run_json(capsys, *argv, codes=(0,)):
 def test_parser_wires_cmd_simulate():
     args = parser().parse_args(CT)
     assert args.func is cmd_simulate
-    assert args.integrator == "rk4" and args.dt == 0.05 and args.controller is None
+    # the integrator defaults to None: the library picks rk4 (torque) or ros2 (hydraulic)
+    assert args.integrator is None and args.dt == 0.05 and args.controller is None
+    assert args.actuation == "torque"
 
 
 def test_json_contract(capsys):

@@ -408,7 +408,7 @@ def _print(args, result, machine, cycle_name, controller, integrator) -> None:
         what = "passive"
     else:
         what = f"cycle '{cycle_name}' under {controller}" if cycle_name else str(controller)
-    verdict, rest = simreport.sim_summary(result, machine).split("\n", 1)
+    verdict, rest = simreport.sim_summary(result, machine, open_loop=bool(args.spools)).split("\n", 1)
     print(verdict)  # what went wrong comes first
     act = ", hydraulic actuation" if result.actuation == "hydraulic" else ""
     print(f"{what}{act}, integrator {integrator}, dt {args.dt:g} s")

@@ -196,13 +196,14 @@ def _capacities(machine):
     return push, pull
 
 
-def sim_summary(result, machine) -> str:
-    """A readable summary of one simulated run (display units, each labelled)."""
+def sim_summary(result, machine, *, open_loop: bool = False) -> str:
+    """A readable summary of one simulated run (display units, each labelled); `open_loop`:
+    the run was driven by a spool log (against the cycle's reference, if any)."""
     _single(result, "the summary")
     t = result.t
     passive = result.q_ref is None
     hydraulic = hydreport.is_hydraulic(result)
-    kind = "closed-loop run"
+    kind = "open-loop run" if open_loop else "closed-loop run"
     if passive:
         driven = hydraulic and bool(np.any(np.nan_to_num(result.spool_command) != 0))
         kind = "open-loop run" if driven else "passive run"
