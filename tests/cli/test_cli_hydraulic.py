@@ -169,6 +169,7 @@ def test_hydraulic_errors_exit_2_with_one_line(capsys, tmp_path, argv, match):
     [
         (["--spools", SPOOLS, "--q0", *START_DEG, "--deg"], "needs `--actuation hydraulic`"),
         (["--cycle", "work-cycle", "--integrator", "ros2"], "is for --actuation hydraulic"),
+        (["--cycle", "work-cycle", "--controller", "valve-servo"], "commands spools"),
     ],
 )
 def test_torque_runs_refuse_the_hydraulic_flags(capsys, argv, match):

@@ -296,6 +296,10 @@ def _hydraulic_flags(args) -> None:
                     "machine and the hydraulic run no measurement noise)"
                 )
         return
+    if args.controller in HYDRAULIC_CONTROLLERS:
+        raise InputError(
+            f"`--controller {args.controller}` commands spools: it needs `--actuation hydraulic`"
+        )
     for flag, given in (("--spools", args.spools), ("--pressure0", args.pressure0)):
         if given:
             raise InputError(
@@ -408,7 +412,8 @@ def _print(args, result, machine, cycle_name, controller, integrator) -> None:
         what = "passive"
     else:
         what = f"cycle '{cycle_name}' under {controller}" if cycle_name else str(controller)
-    verdict, rest = simreport.sim_summary(result, machine, open_loop=bool(args.spools)).split("\n", 1)
+    summary = simreport.sim_summary(result, machine, open_loop=bool(args.spools))
+    verdict, rest = summary.split("\n", 1)
     print(verdict)  # what went wrong comes first
     act = ", hydraulic actuation" if result.actuation == "hydraulic" else ""
     print(f"{what}{act}, integrator {integrator}, dt {args.dt:g} s")

@@ -149,10 +149,11 @@ def _audit_lines(result) -> list[str]:
 
     rows = [[_TERM_LABELS[k], f"{audit[k] / KJ:.3f}", share(audit[k])]
             for k in ENERGY_TERMS if k != "actuator_work"]  # fmt: skip
+    residual = f"{audit['residual'] / shaft * 100:.3g} %" if shaft > 0 else "(no pump energy)"
     lines = ["", "energy audit (pump shaft = the terms below it):"]
     lines += _table(["term", "energy [kJ]", "% of pump shaft"], rows)
     lines.append(
-        f"residual {share(audit['residual'])} % of the pump shaft energy; actuator work (piston "
+        f"residual {residual} of the pump shaft energy; actuator work (piston "
         f"pressure work) {audit['actuator_work'] / KJ:.3f} kJ"
     )
     return lines
