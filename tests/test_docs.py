@@ -318,3 +318,64 @@ def test_readme_python_api_block():
     np.testing.assert_allclose(ns["q_back"], st.q, atol=1e-9)
     rating = backhoe.max_digging_force(m, kind="bucket", standard="ISO 6015")
     assert f'# {rating.force:.0f} N, limited_by "{rating.limited_by}"' in block
+
+
+def _hydraulic_numbers():
+    spec = importlib.util.spec_from_file_location(
+        "hydraulic_numbers", ROOT / "docs" / "figures" / "hydraulic_numbers.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.fixture(scope="module")
+def hydraulic_runs():
+    """The runs docs/simulation.md's "Hydraulic actuation" quotes (ROS2, 1 ms, compiled)."""
+    fig = _hydraulic_numbers()
+    return fig, {
+        "loads": fig.summary(fig.work_cycle()),
+        "loam": fig.summary(fig.work_cycle(soil="loam", terrain="flat:-0.8")),
+        "hold": fig.passive_hold(),
+    }
+
+
+def test_simulation_md_hydraulic_numbers(hydraulic_runs):
+    """Every number of "Hydraulic actuation" recomputed, and the physics the prose draws from
+    them: the audit balances (issue 12 sec. 5: 0.5 % of the pump energy), the loaded run reaches
+    the pump's cut-off and the arm's port relief, the loam run stays below them."""
+    fig, runs = hydraulic_runs
+    for text in fig.statements(runs):
+        assert " ".join(text.split()) in SIMULATION_MD, text
+    m = backhoe.load_machine("mini-backhoe")
+    c = m.circuit
+    loads, loam = runs["loads"], runs["loam"]
+    for s in (loads, loam):
+        assert s["closure"] < 5e-3
+        assert s["pump_q"] < c.pump.max_flow * 60e3  # "flow sharing does not act"
+    assert loads["pump_p"] == pytest.approx(c.pump.max_pressure / 1e6, abs=0.05)
+    assert loads["p_peak"][1, 0] == pytest.approx(c.reliefs.ports[1, 0] / 1e6, abs=0.1)
+    assert not loads["success"] and loam["success"]
+    assert loam["p_peak"].max() < c.pump.max_pressure / 1e6
+    assert f"{c.pump.max_flow * 60e3:.2f} L/min" in SIMULATION_MD
+    hyd_md = " ".join((ROOT / "docs" / "hydraulics.md").read_text().split())
+    assert f"closes to {max(loads['closure'], loam['closure']) * 100:.2f} %" in hyd_md
+
+
+def test_simulation_md_hydraulic_step_table():
+    fig = _hydraulic_numbers()
+    for row in fig.step_rows():
+        assert row in SIMULATION_MD, row
+
+
+def test_circuit_figure_script_draws(tmp_path):
+    """docs/figures/make_circuit_figure.py runs on the preset and writes its PNG."""
+    spec = importlib.util.spec_from_file_location(
+        "make_circuit_figure", ROOT / "docs" / "figures" / "make_circuit_figure.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    out = tmp_path / "circuit.png"
+    mod.main(["--out", str(out)])
+    assert out.stat().st_size > 10_000
+    assert "figures/circuit-schematic.png" in (ROOT / "docs" / "hydraulics.md").read_text()
