@@ -344,8 +344,10 @@ def test_no_chamber_exceeds_its_relief_by_more_than_the_override(mini, work_cycl
     ports, ovr = circ.reliefs.ports, circ.reliefs.override  # (3, 2) [Pa], [Pa s/m^3]
     over = r.pressure - ports[None]
     assert over.max() > 0  # the run does push into a relief
-    assert np.all(over <= ovr * r.relief_flow[..., None] + 1.0)  # 1 Pa: rounding
-    assert over.max() <= ovr * circ.pump.max_flow
+    # the relief's characteristic: linear, its opening rounded over the first RELIEF_BAND (so
+    # the pressure over the setting is at most override x flow + RELIEF_BAND / 2)
+    assert np.all(over <= ovr * r.relief_flow[..., None] + hk.RELIEF_BAND / 2 + 1.0)  # 1 Pa
+    assert over.max() <= ovr * circ.pump.max_flow + hk.RELIEF_BAND / 2
     assert r.pump_pressure.max() <= circ.pump.max_pressure + 1.0
     assert r.outcomes.force_limits_ok is not None and not r.outcomes.force_limits_ok
     assert not r.success
@@ -462,8 +464,9 @@ def test_numpy_fallback_equals_the_compiled_kernel(mini, q_start, monkeypatch):
     differently). A run cannot agree that closely: the Jacobian is a finite difference with a
     1e-7 relative step, which turns those ~1e-15 differences into ~1e-8 differences of the
     Jacobian, and the Rosenbrock-W step depends on its Jacobian at first order in the stiff
-    components; runs of 0.1 s agree to ~1e-10 (measured), checked at 1e-8 of each array's
-    range. The plain body costs ~15 ms per step: the runs are short."""
+    components, and the kernel keeps its W while the state stays in one regime of the laws (a
+    decision those digits can flip): runs of 0.1 s agree to ~1e-7 of each array's range
+    (measured), checked at 1e-6. The plain body costs ~15 ms per step: the runs are short."""
     log = backhoe.load_spool_log({"t": [0.0, 0.05, 0.1], "boom": [0.0, 0.6, 0.6],
                                   "arm": [0.0, -0.5, 0.3], "bucket": [0.3, 0.8, -0.4]})  # fmt: skip
     cycle = _short_dig(mini)
@@ -484,7 +487,7 @@ def test_numpy_fallback_equals_the_compiled_kernel(mini, q_start, monkeypatch):
     for a, b in zip(compiled, plain, strict=True):
         for name in FIELDS:
             x, y = getattr(a, name), getattr(b, name)
-            np.testing.assert_allclose(y, x, rtol=0, atol=1e-8 * np.abs(x).max(), err_msg=name)
+            np.testing.assert_allclose(y, x, rtol=0, atol=1e-6 * np.abs(x).max(), err_msg=name)
 
     args = hyd.args_for(_prepared(mini, log, q_start), 0)
     rng = np.random.default_rng(12)
@@ -542,3 +545,20 @@ def test_machines_the_circuit_cannot_drive(mini, swing, q_start):
         _hydraulic(no_circuit, None, controller=None, q0=q_start, duration=0.1)
     with pytest.raises(backhoe.InputError, match=r"3-joint machine; this one has 4 joints"):
         _hydraulic(swing, None, controller=None, q0=np.r_[0.0, q_start], duration=0.1)
+
+
+def test_compiled_and_implicit_integrators_agree_on_work_cycle(mini):
+    """The compiled fixed-step ROS2 (dt 0.25 ms, the servo evaluated at both stages) and scipy's
+    implicit Radau (rtol 1e-6, the servo evaluated continuously) on work-cycle without its
+    constant segment loads: the joint angles agree to 1e-4 rad (issue 12, sec. 5). The segment
+    loads' steps drive the arm into its port relief, where the two differ by up to 5e-4 rad at
+    this step (docs/simulation.md, "The step"). Measured here 3.2e-5 rad; the slowest test of the
+    file (Radau, ~25 s)."""
+    kw = dict(actuation="hydraulic", controller="valve-servo", cycle_loads=False)
+    radau = backhoe.simulate(
+        mini, "work-cycle", integrator="solve_ivp", rtol=1e-6, atol=1e-10, **kw
+    )
+    ros2 = backhoe.simulate(mini, "work-cycle", dt=2.5e-4, hold=False, **kw)
+    assert radau.success and ros2.success, (radau.verdict, ros2.verdict)
+    q = np.stack([np.interp(radau.t, ros2.t, ros2.q[:, j]) for j in range(3)], axis=1)
+    assert np.abs(q - radau.q).max() < 1e-4

@@ -15,7 +15,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from collections import namedtuple
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -338,25 +340,29 @@ def run_hydraulic(hrun) -> HydraulicRecording:
         Y=np.zeros((B, N, hk.NY)), QDD=np.zeros((B, N, 3)), XC=np.zeros((B, N, 3)),
         AUX=np.zeros((B, N, hk.NAUX)), F=np.zeros((B, N, 3)), N=N, ok=np.ones(B, dtype=bool),
     )  # fmt: skip
-    run, sample, rhs, jac = _entries(
-        hrun.machine, hrun.plant.unit if hrun.soil is not None else None
-    )
-    ran = []
-    messages = []
-    for j in range(B):
+    unit = hrun.plant.unit if hrun.soil is not None else None
+    run, sample, rhs, jac = _entries(hrun.machine, unit)
+
+    def rollout(j):
         a = args_for(hrun, j)
         out = HydOut(rec.Y[j], rec.QDD[j], rec.XC[j], rec.AUX[j])
         if hrun.integrator == "solve_ivp":
-            r, msg = _run_radau(hrun, j, a, out, rhs, jac)
-        elif hrun.mode == 3:
-            r, msg = _run_python_controller(hrun, j, a, out, sample), None
-        else:
-            ws = work()
-            ws.y[:] = a.y0
-            r, msg = run(a, out, ws), None
-        ran.append(r)
-        messages.append(msg)
-    ran = np.array(ran)
+            return _run_radau(hrun, j, a, out, rhs, jac)
+        if hrun.mode == 3:
+            return _run_python_controller(hrun, j, a, out, sample), None
+        ws = work()
+        ws.y[:] = a.y0
+        return run(a, out, ws), None
+
+    # rollout 0 first (a first call compiles), then the rest on one thread per core: the
+    # compiled kernel releases the GIL and the rollouts are independent
+    results = [rollout(0)]
+    if B > 1:
+        workers = 1 if hrun.mode == 3 or not kernel.available() else (os.cpu_count() or 1)
+        with ThreadPoolExecutor(max_workers=min(B - 1, workers)) as pool:
+            results += list(pool.map(rollout, range(1, B)))
+    ran = np.array([r for r, _ in results])
+    messages = [m for _, m in results]
     shortest = int(ran.min())
     rec.ok[:] = ran >= N
     msg = next((m for m in messages if m), None)
@@ -404,11 +410,16 @@ def _run_radau(hrun, j, a, out, rhs, jac):
             ws.fl[:] = np.zeros(2) if load is None else load.soil_force_in_plane(1.0)
         return hrun.continuous_command(j, t, y, a)
 
+    dumps = _dump_intervals(hrun)
+
     def f(t, y):
         budget[0] -= 1
         if budget[0] < 0:
             raise _Abort(f"stopped at t = {t:.4f} s after too many right-hand sides")
         rhs(y, xc_at(t, y), dy, aux, a, ws)
+        for t0, t1 in dumps:  # a dump empties the bucket linearly: V' = -V / (t_end - t)
+            if t0 <= t < t1:
+                dy[hk.IPAY] = -y[hk.IPAY] / max(t1 - t, 1e-9)
         return dy.copy()
 
     def J(t, y):
@@ -431,6 +442,17 @@ def _run_radau(hrun, j, a, out, rhs, jac):
         rhs(y, xc, dy, aux, a, ws)
         out.Y[i], out.QDD[i], out.XC[i], out.AUX[i] = y, dy[hk.IV : hk.IV + 3], xc, aux
     return (M if ok and M == T.size else min(M, T.size - 1)), (None if ok else str(message))
+
+
+def _dump_intervals(hrun) -> list:
+    """[(t_start, t_end)] [s] of the cycle's dump segments (soil runs; else empty)."""
+    if hrun.dump is None:
+        return []
+    on = np.isfinite(hrun.dump)
+    edges = np.flatnonzero(np.diff(np.r_[0, on.astype(int), 0]))
+    t = hrun.t_grid
+    return [(t[max(i - 1, 0)], t[min(j - 1, t.size - 1)]) for i, j in zip(edges[::2], edges[1::2],
+                                                                       strict=True)]  # fmt: skip
 
 
 def _atol(atol):
@@ -570,14 +592,10 @@ class HydRun:
         if self.mode == MODES["python"]:
             q, qd = y[None, :3], y[None, 3:6]
             return self._spools(self.controller(t, q, qd, self._ref(t=t)))
-        qr, qdr, _ = self.ref.between(t)
-        lead = lead_time(self.machine)
-        end = self.t_grid[-1]
-        ql, qdl = np.zeros(3), np.zeros(3)
-        for c in range(3):
-            rl = self.ref.between(min(t + lead[c], end))
-            ql[c], qdl[c] = rl[0][0, c], rl[1][0, c]
-        return servo_command_numpy(a, y, qr[0], qdr[0], ql, qdl)
+        times = np.minimum(t + np.r_[0.0, lead_time(self.machine)], self.t_grid[-1])
+        q, qd = self.ref.spline_at(times)  # now and one spool time constant ahead, per cylinder
+        c = np.arange(3)
+        return servo_command_numpy(a, y, q[0], qd[0], q[1 + c, c], qd[1 + c, c])
 
 
 def prepare_hydraulic(machine, cycle, controller, soil, dt, integrator, *, gains, soil_model,
@@ -634,6 +652,7 @@ def prepare_hydraulic(machine, cycle, controller, soil, dt, integrator, *, gains
     x_m = MOBILISATION_DISTANCE if ground is None else ground.mobilisation_distance
     plant = Plant(machine, soil_obj, None if ground is None else ground.model,
                   None if ground is None else ground.terrain, False, end_stops, STOP_OMEGA, x_m)  # fmt: skip
+    _check_in_strokes(machine, q, plant.lo, plant.hi)
     p0 = _initial_pressures(machine, pressure0, q, B)
     hrun = HydRun(
         machine=machine, ref=ref, t_grid=t_grid, q0=q, qd0=qd, p0=p0, x0=np.zeros((B, 3)),
@@ -650,6 +669,18 @@ def prepare_hydraulic(machine, cycle, controller, soil, dt, integrator, *, gains
     for g in gains_list:
         _servo_gains(g)
     return hrun
+
+
+def _check_in_strokes(machine, q, lo, hi) -> None:
+    """InputError if a start pose puts a cylinder outside its stroke (no oil volume there)."""
+    bad = np.argwhere((q < lo - 1e-9) | (q > hi + 1e-9))
+    if bad.size:
+        b, j = bad[0]
+        raise InputError(
+            f"`q0` {machine.joint_names[j]} = {np.degrees(q[b, j]):.6g} deg is outside the "
+            f"range its cylinder's stroke allows, [{np.degrees(lo[j]):.6g}, "
+            f"{np.degrees(hi[j]):.6g}] deg (backhoe.joint_limits)"
+        )
 
 
 def _gain_rows(gains):

@@ -49,6 +49,11 @@ class Reference:
         qdd = (1 - u) * r.qdd[i] + u * r.qdd[i + 1]
         return self._batch(self._q(t), self._qd(t), qdd)
 
+    def spline_at(self, times):
+        """(q, qd) (k, n) [rad, rad/s] of the fine reference's cubic Hermite spline at the k
+        times [s] (as between, unbatched)."""
+        return self._q(times), self._qd(times)
+
     def load_at(self, t: float):
         """The constant tip load (ResistiveForce or None) of the segment holding time t [s]."""
         r = self.traj

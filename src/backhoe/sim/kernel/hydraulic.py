@@ -279,9 +279,12 @@ def hydraulic_rhs(y, xc, dy, aux, a, ws):
         if k_in[c] > 0.0:
             any_open = True
             p_ls = max(p_ls, p_fed[c])
-    # a chamber pushed above what the pump can reach closes its section's load check: the LS
-    # signal goes no higher than the cut-off (compensator, else the main relief)
-    p_ls = min(p_ls, min(G[G_PMAX], G[G_MAIN]))
+    # the LS signal is limited to the cut-off (compensator, else main relief) less the margin,
+    # as the LS pressure limiter of a flow-sharing valve block does: a chamber pushed above it
+    # (a stalled or overrun function) closes its own section's load check but leaves the other
+    # sections their margin; a stalled function still reaches the cut-off (its flow stops when
+    # its pressure meets the pump's)
+    p_ls = min(p_ls, min(G[G_PMAX], G[G_MAIN]) - G[G_MARGIN])
     delta = load_sensing(k_in, p_fed, comp, p_ls, G) if any_open else G[G_MARGIN]
     pp = p_ls + delta
     q_main = ramp(pp - G[G_MAIN], RELIEF_BAND) / G[G_OVR]
