@@ -342,8 +342,8 @@ def hydraulic_runs():
 
 def test_simulation_md_hydraulic_numbers(hydraulic_runs):
     """Every number of "Hydraulic actuation" recomputed, and the physics the prose draws from
-    them: the audit balances (issue 12 sec. 5: 0.5 % of the pump energy), the loaded run reaches
-    the pump's cut-off and the arm's port relief, the loam run stays below them."""
+    them: the audit balances (issue 12 sec. 5: 0.5 % of the pump energy), neither run reaches a
+    relief or the pump's cut-off, the loaded run loses the bucket's tracking."""
     fig, runs = hydraulic_runs
     for text in fig.statements(runs):
         assert " ".join(text.split()) in SIMULATION_MD, text
@@ -353,8 +353,10 @@ def test_simulation_md_hydraulic_numbers(hydraulic_runs):
     for s in (loads, loam):
         assert s["closure"] < 5e-3
         assert s["pump_q"] < c.pump.max_flow * 60e3  # "flow sharing does not act"
-    assert loads["pump_p"] == pytest.approx(c.pump.max_pressure / 1e6, abs=0.05)
-    assert loads["p_peak"][1, 0] == pytest.approx(c.reliefs.ports[1, 0] / 1e6, abs=0.1)
+    # "no relief acts": the loaded run fails on tracking alone (the oil spring under the load step)
+    assert loads["pump_p"] < c.pump.max_pressure / 1e6 - 1.0
+    assert loads["p_peak"].max() < c.reliefs.ports.min() / 1e6
+    assert loads["error_deg"][2] > 1.0
     assert not loads["success"] and loam["success"]
     assert loam["p_peak"].max() < c.pump.max_pressure / 1e6
     assert f"{c.pump.max_flow * 60e3:.2f} L/min" in SIMULATION_MD

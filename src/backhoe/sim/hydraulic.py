@@ -34,7 +34,13 @@ from backhoe.sim.kernel import hydraulic as hk
 from backhoe.sim.kernel import soil as kernel_soil
 from backhoe.sim.plant import STOP_OMEGA, Plant
 from backhoe.sim.recording import Recording
-from backhoe.sim.reference import Reference, dump_fractions, plane_axes, stage_loads
+from backhoe.sim.reference import (
+    Reference,
+    dump_fractions,
+    dump_intervals,
+    plane_axes,
+    stage_loads,
+)
 from backhoe.sim.result import SimulationResult, outcomes_of
 from backhoe.soil.ground import ground_of
 from backhoe.soil.interaction import MOBILISATION_DISTANCE
@@ -410,7 +416,7 @@ def _run_radau(hrun, j, a, out, rhs, jac):
             ws.fl[:] = np.zeros(2) if load is None else load.soil_force_in_plane(1.0)
         return hrun.continuous_command(j, t, y, a)
 
-    dumps = _dump_intervals(hrun)
+    dumps = dump_intervals(hrun.t_grid, hrun.dump)
 
     def f(t, y):
         budget[0] -= 1
@@ -442,17 +448,6 @@ def _run_radau(hrun, j, a, out, rhs, jac):
         rhs(y, xc, dy, aux, a, ws)
         out.Y[i], out.QDD[i], out.XC[i], out.AUX[i] = y, dy[hk.IV : hk.IV + 3], xc, aux
     return (M if ok and M == T.size else min(M, T.size - 1)), (None if ok else str(message))
-
-
-def _dump_intervals(hrun) -> list:
-    """[(t_start, t_end)] [s] of the cycle's dump segments (soil runs; else empty)."""
-    if hrun.dump is None:
-        return []
-    on = np.isfinite(hrun.dump)
-    edges = np.flatnonzero(np.diff(np.r_[0, on.astype(int), 0]))
-    t = hrun.t_grid
-    return [(t[max(i - 1, 0)], t[min(j - 1, t.size - 1)]) for i, j in zip(edges[::2], edges[1::2],
-                                                                       strict=True)]  # fmt: skip
 
 
 def _atol(atol):

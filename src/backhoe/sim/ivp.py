@@ -12,6 +12,7 @@ import numpy as np
 
 from backhoe.hydraulics.geometry import cylinder_kinematics
 from backhoe.sim.recording import Recording
+from backhoe.sim.reference import dump_intervals
 
 __all__ = ["run_ivp", "BLOW_UP", "MAX_RHS_PER_SAMPLE", "RHS_BUDGET_BASE"]
 
@@ -53,6 +54,8 @@ def run_ivp(run) -> Recording:
         Y = y.reshape(B, 2 * n + 2 + nz)  # q, qd, payload, mobilisation, controller state
         return Y[:, :n], Y[:, n : 2 * n], Y[:, 2 * n], Y[:, 2 * n + 1], Y[:, 2 * n + 2 :]
 
+    dumps = dump_intervals(t_grid, run.dump)
+
     def rhs(t, y):
         budget[0] -= 1
         if budget[0] < 0:
@@ -64,6 +67,9 @@ def run_ivp(run) -> Recording:
         cmd, zr = loop.command(t, None, qq, vv, zz)
         tq, _ = plant.actuator(qq, cmd)
         a, _, r, mr = plant.accel(qq, vv, tq, pp, mm, run.load_at(t))
+        for t0, t1 in dumps:  # a dump empties the bucket linearly, as on the fixed-step path
+            if t0 <= t < t1:
+                r = -pp / max(t1 - t, 1e-9)
         return np.concatenate([vv, a, r[:, None], mr[:, None], zr], axis=1).ravel()
 
     def blow_up(t, y):

@@ -14,7 +14,7 @@ from backhoe.cycles.sampling import sample_cycle
 from backhoe.cycles.spec import load_cycle
 from backhoe.kinematics.chain import dh_transform
 
-__all__ = ["Reference", "sampled", "dump_fractions", "stage_loads", "plane_axes"]
+__all__ = ["Reference", "sampled", "dump_intervals", "dump_fractions", "stage_loads", "plane_axes"]
 
 
 class Reference:
@@ -80,6 +80,18 @@ def sampled(machine, cycle, dt: float):
     while len(_SAMPLED) > _SAMPLED_MAX:
         _SAMPLED.pop(next(iter(_SAMPLED)))
     return traj
+
+
+def dump_intervals(t, dump) -> list:
+    """[(t_start, t_end)] [s] of the dump segments marked in `dump` (dump_fractions on the
+    grid t (N,) [s]; None: none). Over each the payload falls linearly to zero, which an
+    integrator with its own steps follows as V' = -V / (t_end - t)."""
+    if dump is None:
+        return []
+    on = np.isfinite(dump)
+    edges = np.flatnonzero(np.diff(np.r_[0, on.astype(int), 0]))
+    return [(t[max(i - 1, 0)], t[min(j - 1, t.size - 1)])
+            for i, j in zip(edges[::2], edges[1::2], strict=True)]  # fmt: skip
 
 
 def dump_fractions(ref) -> np.ndarray:
