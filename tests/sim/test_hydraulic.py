@@ -478,10 +478,10 @@ def test_numpy_fallback_equals_the_compiled_kernel(mini, q_start, monkeypatch):
         )
 
     compiled = runs()
-    compiled_rhs = hyd._entries(mini, None)[2]
+    compiled_rhs = hyd.entries(mini).evaluate
     monkeypatch.setattr(backhoe.sim.kernel, "available", lambda: False)
     plain = runs()
-    plain_rhs = hyd._entries(mini, None)[2]
+    plain_rhs = hyd.entries(mini).evaluate
     assert compiled_rhs is not plain_rhs
     assert np.abs(compiled[0].soil_force).max() > 100  # the soil path ran [N]
     for a, b in zip(compiled, plain, strict=True):
@@ -501,7 +501,7 @@ def test_numpy_fallback_equals_the_compiled_kernel(mini, q_start, monkeypatch):
         out = []
         for rhs in (compiled_rhs, plain_rhs):
             dy, aux = np.zeros(hk.NY), np.zeros(hk.NAUX)
-            rhs(y, xc, dy, aux, args, hyd.work())
+            rhs(y, xc, dy, aux, np.zeros((hk.NY, hk.NY)), np.zeros(hk.NY), False, args, hyd.work())
             out.append(np.r_[dy, aux])
         np.testing.assert_allclose(out[1], out[0], rtol=1e-12, atol=1e-300)
 
@@ -549,11 +549,12 @@ def test_machines_the_circuit_cannot_drive(mini, swing, q_start):
 
 def test_compiled_and_implicit_integrators_agree_on_work_cycle(mini):
     """The compiled fixed-step ROS2 (dt 0.25 ms, the servo evaluated at both stages) and scipy's
-    implicit Radau (rtol 1e-6, the servo evaluated continuously) on work-cycle without its
+    implicit Radau (rtol 1e-5, the servo evaluated continuously) on work-cycle without its
     constant segment loads: the joint angles agree to 1e-4 rad (issue 12, sec. 5). The segment
-    loads' steps drive the arm into its port relief, where the two differ by up to 5e-4 rad at
-    this step (docs/simulation.md, "The step"). Measured here 3.2e-5 rad; the slowest test of the
-    file (Radau, ~25 s)."""
+    loads are force steps at the segment boundaries, which a fixed step meets at first order: with
+    them the two differ by up to 4.6e-4 rad at this step (docs/hydraulics.md, "Integrators and
+    the step"). Measured here 3.2e-5 rad (the same
+    against Radau at rtol 1e-6); the slowest test of the file (Radau, ~20 s)."""
     kw = dict(actuation="hydraulic", controller="valve-servo", cycle_loads=False)
     radau = backhoe.simulate(
         mini, "work-cycle", integrator="solve_ivp", rtol=1e-6, atol=1e-10, **kw

@@ -47,7 +47,7 @@ from backhoe.soil.interaction import MOBILISATION_DISTANCE
 
 __all__ = [
     "HYDRAULIC_CONTROLLERS", "HYDRAULIC_INTEGRATORS", "SERVO_GAINS", "HydArgs", "HydOut",
-    "pack", "holding_pressures", "HydraulicRecording", "run_hydraulic", "energy_audit",
+    "pack", "holding_pressures", "HydraulicRecording", "run_hydraulic", "energy_audit", "entries",
     "ENERGY_TERMS",
 ]  # fmt: skip
 
@@ -281,21 +281,27 @@ def _rigid_numpy(machine):
     return rigid
 
 
-def _entries(machine, unit):
-    """(run_hyd, sample_hyd, rhs_hyd, jac_hyd): the compiled entry points, or the same body
-    executed as plain Python on the numpy closed forms when numba is absent."""
+Entries = namedtuple("Entries", "run evaluate")
+
+
+def entries(machine, unit=None) -> Entries:
+    """The kernel's entry points for `machine` (and, with soil, its unit payload machine):
+    run(a, out, ws, i0, i1) steps samples i0..i1-1 and returns where it stopped;
+    evaluate(y, xc, dy, aux, Jm, cols, jac, a, ws) is the right-hand side (and with `jac` its
+    Jacobian). Compiled when numba is installed, else the same body executed as plain Python on
+    the numpy closed forms (the same numbers, about 15 ms per step)."""
     if kernel.available():
         from backhoe.sim.kernel import codegen  # imports numba: only when used
 
         mod = codegen.build_hydraulic(machine, unit)
-        return mod.run_hyd, mod.sample_hyd, mod.rhs_hyd, mod.jac_hyd
+        return Entries(mod.run_hyd, mod.evaluate_hyd)
     ns = {name: getattr(hk, name) for name in hk.constant_names()}
     rigid = _rigid_numpy(machine)
     ns.update(math=math, np=np, jitable=lambda f: f, cylinder_state=arms.cylinder_state,
               soil_on_tip=kernel_soil.soil_on_tip, tip_force_torques=kernel_soil.tip_force_torques,
               rigid_plant=rigid, rigid_unit=_rigid_numpy(unit) if unit is not None else rigid)  # fmt: skip
     exec(compile(hk.body_source(), "<backhoe hydraulic kernel body>", "exec"), ns)  # noqa: S102
-    return ns["hydraulic_loop"], ns["sample"], ns["hydraulic_rhs"], ns["jacobian"]
+    return Entries(ns["hydraulic_loop"], ns["evaluate"])
 
 
 def args_for(hrun, j: int) -> HydArgs:
@@ -347,18 +353,18 @@ def run_hydraulic(hrun) -> HydraulicRecording:
         AUX=np.zeros((B, N, hk.NAUX)), F=np.zeros((B, N, 3)), N=N, ok=np.ones(B, dtype=bool),
     )  # fmt: skip
     unit = hrun.plant.unit if hrun.soil is not None else None
-    run, sample, rhs, jac = _entries(hrun.machine, unit)
+    run, evaluate = entries(hrun.machine, unit)
 
     def rollout(j):
         a = args_for(hrun, j)
         out = HydOut(rec.Y[j], rec.QDD[j], rec.XC[j], rec.AUX[j])
         if hrun.integrator == "solve_ivp":
-            return _run_radau(hrun, j, a, out, rhs, jac)
+            return _run_radau(hrun, j, a, out, evaluate)
         if hrun.mode == 3:
-            return _run_python_controller(hrun, j, a, out, sample), None
+            return _run_python_controller(hrun, j, a, out, run), None
         ws = work()
         ws.y[:] = a.y0
-        return run(a, out, ws), None
+        return run(a, out, ws, 0, N), None
 
     # rollout 0 first (a first call compiles), then the rest on one thread per core: the
     # compiled kernel releases the GIL and the rollouts are independent
@@ -382,7 +388,7 @@ def run_hydraulic(hrun) -> HydraulicRecording:
     return rec
 
 
-def _run_python_controller(hrun, j, a, out, sample):
+def _run_python_controller(hrun, j, a, out, run):
     """The fixed-step loop with a Python controller called once per step (held)."""
     ws = work()
     ws.y[:] = a.y0
@@ -391,12 +397,12 @@ def _run_python_controller(hrun, j, a, out, sample):
         y = ws.y
         q, qd = y[None, hk.IQ : hk.IQ + 3].copy(), y[None, hk.IV : hk.IV + 3].copy()
         ws.xc[:] = hrun.python_command(j, a.T[i], i, q, qd)
-        if not sample(i, a, out, ws):
+        if run(a, out, ws, i, i + 1) <= i:
             return i
     return N
 
 
-def _run_radau(hrun, j, a, out, rhs, jac):
+def _run_radau(hrun, j, a, out, evaluate):
     """scipy's Radau over the run's grid for rollout j, the controller evaluated continuously."""
     from scipy.integrate import solve_ivp  # deferred: 0.7 s import
 
@@ -422,7 +428,7 @@ def _run_radau(hrun, j, a, out, rhs, jac):
         budget[0] -= 1
         if budget[0] < 0:
             raise _Abort(f"stopped at t = {t:.4f} s after too many right-hand sides")
-        rhs(y, xc_at(t, y), dy, aux, a, ws)
+        evaluate(y, xc_at(t, y), dy, aux, Jm, cols, False, a, ws)
         for t0, t1 in dumps:  # a dump empties the bucket linearly: V' = -V / (t_end - t)
             if t0 <= t < t1:
                 dy[hk.IPAY] = -y[hk.IPAY] / max(t1 - t, 1e-9)
@@ -430,9 +436,7 @@ def _run_radau(hrun, j, a, out, rhs, jac):
 
     def J(t, y):
         xc = xc_at(t, y)
-        f0 = np.zeros(hk.NY)
-        rhs(y, xc, f0, aux, a, ws)
-        jac(y, xc, f0, Jm, cols, a, ws)
+        evaluate(y, xc, np.zeros(hk.NY), aux, Jm, cols, True, a, ws)
         return Jm.copy()
 
     try:
@@ -445,7 +449,7 @@ def _run_radau(hrun, j, a, out, rhs, jac):
     for i in range(M):
         y = np.ascontiguousarray(ys[:, i])
         xc = xc_at(T[i], y)
-        rhs(y, xc, dy, aux, a, ws)
+        evaluate(y, xc, dy, aux, Jm, cols, False, a, ws)
         out.Y[i], out.QDD[i], out.XC[i], out.AUX[i] = y, dy[hk.IV : hk.IV + 3], xc, aux
     return (M if ok and M == T.size else min(M, T.size - 1)), (None if ok else str(message))
 

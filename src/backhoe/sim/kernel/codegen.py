@@ -434,23 +434,13 @@ def rigid_unit(q, v, g, M, b):
 
 _HYD_CALLS = """
 @_jit
-def run_hyd(a, out, ws):
-    return hydraulic_loop(a, out, ws)
+def run_hyd(a, out, ws, i0, i1):
+    return hydraulic_loop(a, out, ws, i0, i1)
 
 
 @_jit
-def sample_hyd(i, a, out, ws):
-    return sample(i, a, out, ws)
-
-
-@_jit
-def rhs_hyd(y, xc, dy, aux, a, ws):
-    hydraulic_rhs(y, xc, dy, aux, a, ws)
-
-
-@_jit
-def jac_hyd(y, xc, f0, Jm, cols, a, ws):
-    jacobian(y, xc, f0, Jm, cols, a, ws)
+def evaluate_hyd(y, xc, dy, aux, Jm, cols, jac, a, ws):
+    evaluate(y, xc, dy, aux, Jm, cols, jac, a, ws)
 """
 
 
@@ -478,15 +468,17 @@ def _hydraulic_source(plant, unit, on_disk: bool) -> str:
 
 
 def build_hydraulic(machine, unit=None):
-    """The generated module with the hydraulic kernel's entry points (run_hyd, sample_hyd,
-    rhs_hyd, jac_hyd) for the 3-joint plant `machine` and, with soil, its unit payload `unit`."""
+    """The generated module with the hydraulic kernel's two entry points (run_hyd: samples of
+    the fixed-step loop; evaluate_hyd: the right-hand side and its Jacobian, for Radau) for the
+    3-joint plant `machine` and, with soil, its unit payload `unit`: each entry is compiled on
+    its own (about 15 s), so there are no more than needed."""
     parts = [machine.n, unit is not None, machine.parameter_key()]
     parts += [b"" if unit is None else unit.parameter_key()]
     key = cache.key("hydkernel", *parts, *_DEPENDS)
     if key not in _HYD_BUILDS:
         mod, hit = cache.load_module(
             "kernel", f"h_{key}", functools.partial(_hydraulic_source, machine, unit),
-            ("run_hyd", "sample_hyd", "rhs_hyd", "jac_hyd"),
+            ("run_hyd", "evaluate_hyd"),
         )  # fmt: skip
         if not hit:
             cache.notice("compiling the hydraulic simulation kernel (first run; later runs "

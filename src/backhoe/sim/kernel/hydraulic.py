@@ -37,7 +37,7 @@ from backhoe.sim.kernel.soil import jitable, soil_on_tip, tip_force_torques
 
 __all__ = [
     "BODY_MARKER", "body_source", "constant_names", "NY", "NAUX", "POWER_NAMES", "GLOBAL", "CYL", "hydraulic_rhs", "jacobian", "ros2_step",
-    "hydraulic_loop", "servo_law", "spool_opening", "opening_inverse", "FRICTION_EPS",
+    "hydraulic_loop", "evaluate", "servo_law", "spool_opening", "opening_inverse", "FRICTION_EPS",
     "ORIFICE_DP_LIN", "VAPOUR_PRESSURE", "GAMMA", "SERVO_DEADBAND_VELOCITY", "RELIEF_BAND", "CHECK_BAND", "ramp", "OPENING_ROUND",
 ]  # fmt: skip
 
@@ -665,15 +665,23 @@ def sample(i, a, out, ws):
 
 
 @jitable
-def hydraulic_loop(a, out, ws):
-    """Run one rollout over the grid a.T from ws.y; fills `out`
-    (backhoe.sim.hydraulic.HydOut) and returns the number of samples run (fewer when the state
-    became non-finite)."""
-    N = a.T.shape[0]
-    for i in range(N):
+def hydraulic_loop(a, out, ws, i0, i1):
+    """Run samples i0 to i1 - 1 of one rollout over the grid a.T from ws.y; fills `out`
+    (backhoe.sim.hydraulic.HydOut) and returns the sample it stopped before (i1, or the first
+    one whose state is not finite)."""
+    for i in range(i0, i1):
         if not sample(i, a, out, ws):
             return i
-    return N
+    return i1
+
+
+@jitable
+def evaluate(y, xc, dy, aux, Jm, cols, jac, a, ws):
+    """hydraulic_rhs at y into dy and aux, and with `jac` its Jacobian in the columns `cols`
+    into Jm (the implicit integrator's calls)."""
+    hydraulic_rhs(y, xc, dy, aux, a, ws)
+    if jac:
+        jacobian(y, xc, dy, Jm, cols, a, ws)
 
 
 # ---- end of the kernel body ----
