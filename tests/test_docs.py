@@ -26,13 +26,16 @@ CONVENTIONS_MD = (ROOT / "docs" / "conventions.md").read_text()
 SIMULATION_MD = " ".join((ROOT / "docs" / "simulation.md").read_text().split())
 
 
-def _figure_script():
-    spec = importlib.util.spec_from_file_location(
-        "make_soil_figure", ROOT / "docs" / "figures" / "make_soil_figure.py"
-    )
+def _script(name):
+    """The module docs/figures/<name>.py, loaded from its file."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "docs" / "figures" / f"{name}.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+def _figure_script():
+    return _script("make_soil_figure")
 
 
 def _md_table(text, heading):
@@ -260,11 +263,7 @@ def test_soil_md_digging_path_numbers(work_cycle_in_loam):
 def test_simulation_md_convergence_rows():
     """The 1 ms and 0.2 ms rows of docs/simulation.md's convergence table (compiled kernel,
     about 3 s) and the stall it describes at flat:-0.6."""
-    spec = importlib.util.spec_from_file_location(
-        "make_convergence_figure", ROOT / "docs" / "figures" / "make_convergence_figure.py"
-    )
-    fig = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(fig)
+    fig = _script("make_convergence_figure")
     work = {}
     for ground in fig.GROUNDS:
         for dt in (1e-3, 0.2e-3):
@@ -321,12 +320,7 @@ def test_readme_python_api_block():
 
 
 def _hydraulic_numbers():
-    spec = importlib.util.spec_from_file_location(
-        "hydraulic_numbers", ROOT / "docs" / "figures" / "hydraulic_numbers.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return _script("hydraulic_numbers")
 
 
 @pytest.fixture(scope="module")
@@ -372,11 +366,7 @@ def test_simulation_md_hydraulic_step_table():
 
 def test_circuit_figure_script_draws(tmp_path):
     """docs/figures/make_circuit_figure.py runs on the preset and writes its PNG."""
-    spec = importlib.util.spec_from_file_location(
-        "make_circuit_figure", ROOT / "docs" / "figures" / "make_circuit_figure.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = _script("make_circuit_figure")
     out = tmp_path / "circuit.png"
     mod.main(["--out", str(out)])
     assert out.stat().st_size > 10_000

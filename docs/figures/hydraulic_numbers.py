@@ -28,7 +28,7 @@ def work_cycle(dt: float = 1e-3, **ground):
 def passive_hold(duration: float = 5.0):
     """Every spool at zero from work-cycle's start pose, chambers at the holding pressures."""
     m = backhoe.load_machine("mini-backhoe")
-    q0 = backhoe.simulate(m, "work-cycle", dt=0.1).q_ref[0]
+    q0 = backhoe.load_cycle("work-cycle").start  # [rad]
     return q0, backhoe.simulate(m, None, actuation="hydraulic", controller=None, q0=q0,
                                 duration=duration, dt=1e-3)  # fmt: skip
 

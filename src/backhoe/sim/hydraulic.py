@@ -13,7 +13,6 @@ the kernel's finite-difference Jacobian, the controller evaluated continuously.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 from collections import namedtuple
@@ -32,13 +31,14 @@ from backhoe.sim import kernel, setup
 from backhoe.sim.kernel import arms
 from backhoe.sim.kernel import hydraulic as hk
 from backhoe.sim.kernel import soil as kernel_soil
-from backhoe.sim.plant import STOP_OMEGA, Plant
+from backhoe.sim.plant import STOP_OMEGA, Plant, payload_unit
 from backhoe.sim.recording import Recording
 from backhoe.sim.reference import (
     Reference,
     dump_fractions,
     dump_intervals,
     plane_axes,
+    segment_loads_act,
     stage_loads,
 )
 from backhoe.sim.result import SimulationResult, outcomes_of
@@ -211,7 +211,7 @@ def energy_audit(machine, t, q, qd, payload, density, power) -> dict:
     )
     mech = float(e_mach[-1] - e_mach[0])
     if density > 0 and np.any(payload > 0):
-        unit = _unit_machine(machine)
+        unit = payload_unit(machine)
         e_unit = dyn.kinetic_energy(unit, q, qd, method="lagrange-euler") + dyn.potential_energy(
             unit, q
         )
@@ -236,15 +236,6 @@ def energy_audit(machine, t, q, qd, payload, density, power) -> dict:
     out["residual"] = out["pump_shaft"] - sum(v for k, v in out.items() if k != "pump_shaft")
     out["actuator_work"] = E["actuator"]
     return out
-
-
-def _unit_machine(machine):
-    n = machine.n
-    com = np.zeros((n, 3))
-    com[-1, :2] = machine.bucket.payload_com
-    return dataclasses.replace(
-        machine, mass=np.r_[np.zeros(n - 1), 1.0], com=com, inertia=np.zeros((n, 3, 3))
-    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -550,10 +541,8 @@ class HydRun:
 
     @property
     def loads_active(self) -> bool:
-        return (
-            self.cycle_loads and self.ref is not None and self.soil is None
-            and any(x is not None for x in self.ref.traj.loads)
-        )  # fmt: skip
+        """The cycle's constant segment loads act (a cycle with loads, no soil model)."""
+        return segment_loads_act(self.ref, self.soil, self.cycle_loads)
 
     def gains_for(self, j: int) -> dict:
         return self.gains[j if len(self.gains) > 1 else 0]

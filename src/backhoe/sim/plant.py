@@ -20,7 +20,7 @@ from backhoe.kinematics.chain import frames
 from backhoe.model.constants import STANDARD_GRAVITY
 from backhoe.soil.interaction import MOBILISATION_DISTANCE, soil_state
 
-__all__ = ["Plant", "end_stop_stiffness", "STOP_OMEGA", "COULOMB_EPS"]
+__all__ = ["Plant", "payload_unit", "end_stop_stiffness", "STOP_OMEGA", "COULOMB_EPS"]
 
 STOP_OMEGA = 200.0  # rad/s: natural frequency of an end-stop on its joint's own inertia
 COULOMB_EPS = 1e-3  # rad/s: Coulomb friction smoothed as tanh(qd / COULOMB_EPS)
@@ -33,6 +33,17 @@ def end_stop_stiffness(machine, omega: float = STOP_OMEGA) -> tuple[np.ndarray, 
     integrator stays stable (RK4's limit is omega dt = 2.8)."""
     inertia = mid_range_inertia(machine)
     return inertia * omega**2, 2 * inertia * omega
+
+
+def payload_unit(machine):
+    """The machine with only a 1 kg point mass at the payload's centre of mass in the bucket
+    (massless links): its M, C qd + G and energy per kilogram of payload."""
+    n = machine.n
+    com = np.zeros((n, 3))
+    com[-1, :2] = machine.bucket.payload_com
+    return dataclasses.replace(
+        machine, mass=np.r_[np.zeros(n - 1), 1.0], com=com, inertia=np.zeros((n, 3, 3))
+    )
 
 
 class Plant:
@@ -60,12 +71,7 @@ class Plant:
         self.lo, self.hi = joint_limits(machine).T
         self.stop_k, self.stop_c = end_stop_stiffness(machine, stop_omega)
         if soil is not None:
-            n = machine.n
-            com = np.zeros((n, 3))
-            com[-1, :2] = machine.bucket.payload_com
-            self.unit = dataclasses.replace(
-                machine, mass=np.r_[np.zeros(n - 1), 1.0], com=com, inertia=np.zeros((n, 3, 3))
-            )
+            self.unit = payload_unit(machine)
             self.density = soil.gamma / STANDARD_GRAVITY if hasattr(soil, "gamma") else 0.0
             self.capacity = machine.bucket.heaped_capacity
 

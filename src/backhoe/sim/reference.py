@@ -14,7 +14,15 @@ from backhoe.cycles.sampling import sample_cycle
 from backhoe.cycles.spec import load_cycle
 from backhoe.kinematics.chain import dh_transform
 
-__all__ = ["Reference", "sampled", "dump_intervals", "dump_fractions", "stage_loads", "plane_axes"]
+__all__ = [
+    "Reference",
+    "sampled",
+    "dump_intervals",
+    "dump_fractions",
+    "segment_loads_act",
+    "stage_loads",
+    "plane_axes",
+]
 
 
 class Reference:
@@ -105,6 +113,15 @@ def dump_fractions(ref) -> np.ndarray:
             span = max(ref.t[sel[-1]] - t0, 1e-12)
             frac[sel] = 1.0 - (ref.t[sel] - t0) / span
     return frac
+
+
+def segment_loads_act(ref, soil, cycle_loads: bool) -> bool:
+    """Whether a run applies its cycle's constant segment loads: asked for, a cycle with some,
+    and no soil model (which gives the tip force instead)."""
+    return (
+        cycle_loads and ref is not None and soil is None
+        and any(x is not None for x in ref.traj.loads)
+    )  # fmt: skip
 
 
 def stage_loads(ref) -> np.ndarray:

@@ -29,7 +29,7 @@ from backhoe.hydraulics.api import joint_limits
 from backhoe.sim import kernel
 from backhoe.sim.loop import Loop
 from backhoe.sim.plant import STOP_OMEGA, Plant
-from backhoe.sim.reference import Reference, dump_fractions
+from backhoe.sim.reference import Reference, dump_fractions, segment_loads_act
 from backhoe.soil import stack_soils
 from backhoe.soil.ground import ground_of
 from backhoe.soil.interaction import MOBILISATION_DISTANCE
@@ -134,10 +134,7 @@ class Run:
     @property
     def loads_active(self) -> bool:
         """The cycle's constant segment loads act (a cycle with loads, no soil model)."""
-        return (
-            self.cycle_loads and self.ref is not None and self.soil is None
-            and any(x is not None for x in self.ref.traj.loads)
-        )  # fmt: skip
+        return segment_loads_act(self.ref, self.soil, self.cycle_loads)
 
     def load_at(self, t):
         """The constant tip load acting at time t [s], or None."""

@@ -413,19 +413,11 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
 # the hydraulic kernel (backhoe.sim.kernel.hydraulic) with the machine's closed forms
 # --------------------------------------------------------------------------------------------
 
-_HYD_ENTRIES = """
+# rigid_{name}(q, v, g, M, b): M and C qd + G of the closed forms dyn_{name} into arrays
+_HYD_RIGID = """
 @_jit
-def rigid_plant(q, v, g, M, b):
-    o = dyn_plant(q[0], q[1], q[2], v[0], v[1], v[2], g[0], g[1], g[2])
-    for r in range(3):
-        b[r] = o[9 + r]
-        for c in range(3):
-            M[r, c] = o[3 * r + c]
-
-
-@_jit
-def rigid_unit(q, v, g, M, b):
-    o = dyn_unit(q[0], q[1], q[2], v[0], v[1], v[2], g[0], g[1], g[2])
+def rigid_{name}(q, v, g, M, b):
+    o = dyn_{name}(q[0], q[1], q[2], v[0], v[1], v[2], g[0], g[1], g[2])
     for r in range(3):
         b[r] = o[9 + r]
         for c in range(3):
@@ -463,7 +455,8 @@ def _hydraulic_source(plant, unit, on_disk: bool) -> str:
     ]
     parts += _closed_forms(plant, "dyn_plant", None)
     parts += _closed_forms(unit if unit is not None else plant, "dyn_unit", None)
-    parts += [_HYD_ENTRIES, hydraulic.body_source(), _HYD_CALLS]
+    parts += [_HYD_RIGID.format(name="plant"), _HYD_RIGID.format(name="unit")]
+    parts += [hydraulic.body_source(), _HYD_CALLS]
     return "\n\n\n".join(parts) + "\n"
 
 
