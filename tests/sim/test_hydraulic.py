@@ -563,3 +563,13 @@ def test_compiled_and_implicit_integrators_agree_on_work_cycle(mini):
     assert radau.success and ros2.success, (radau.verdict, ros2.verdict)
     q = np.stack([np.interp(radau.t, ros2.t, ros2.q[:, j]) for j in range(3)], axis=1)
     assert np.abs(q - radau.q).max() < 1e-4
+
+
+def test_a_spool_log_without_a_function_drives_the_right_valves(mini, q_start):
+    """A log of boom and bucket only: its bucket column reaches the bucket's spool, the omitted
+    arm's spool stays at zero (SpoolLog.for_machine), on the fixed step and on Radau."""
+    log = backhoe.load_spool_log({"t": [0.0, 0.2], "boom": [0.0, 0.0], "bucket": [0.5, 0.5]})
+    for integrator in ("ros2", "solve_ivp"):
+        r = _hydraulic(mini, None, controller=log, q0=q_start, duration=0.2, integrator=integrator)
+        np.testing.assert_array_equal(r.spool_command[-1], [0.0, 0.0, 0.5])
+        assert r.spool[-1, 1] == 0.0 and r.spool[-1, 2] > 0.4

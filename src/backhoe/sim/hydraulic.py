@@ -454,8 +454,9 @@ def _atol(atol):
 
 
 def spool_log_table(log, t_grid) -> np.ndarray:
-    """(N, 3) a spool log sampled on the run's grid (held at its ends)."""
-    return np.stack([np.asarray(log(float(t)), dtype=float).reshape(-1)[:3] for t in t_grid])
+    """(N, 3) a spool log fitted to the machine (SpoolLog.for_machine) sampled on the run's
+    grid (held at its ends)."""
+    return np.ascontiguousarray(log(np.asarray(t_grid, dtype=float)), dtype=float)
 
 
 def lead_time(machine) -> np.ndarray:
@@ -530,6 +531,7 @@ class HydRun:
     controller: object
     log: object = None
     force_limits: bool = True
+    _table: np.ndarray | None = None
 
     @property
     def B(self) -> int:
@@ -549,7 +551,9 @@ class HydRun:
 
     def spool_table(self, j: int) -> np.ndarray:
         if self.mode == MODES["log"]:
-            return spool_log_table(self.log, self.t_grid)
+            if self._table is None:  # the same for every rollout: sampled once
+                self._table = spool_log_table(self.log, self.t_grid)
+            return self._table
         return np.zeros((1, 3))
 
     def _ref(self, t=None, i=None):
@@ -599,6 +603,8 @@ def prepare_hydraulic(machine, cycle, controller, soil, dt, integrator, *, gains
         )
     dt = setup.real("dt", dt, low=0.0)
     mode, log = _controller_mode(controller, cycle)
+    if log is not None:  # one column per valve in the machine's order, omitted ones at zero
+        log = log.for_machine(machine)
     if cycle is None:
         if duration is None and mode == MODES["log"]:
             duration = log.duration
