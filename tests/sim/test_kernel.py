@@ -17,15 +17,19 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 import backhoe
+import backhoe.sim.setup
 from backhoe.dynamics import cache, lagrange, symbolic
 from backhoe.hydraulics.api import cylinder_jacobian
 from backhoe.sim.kernel import arms, codegen  # numba itself is imported there, optionally
+from backhoe.sim import result as result_module
 from backhoe.sim.kernel import soil as kernel_soil
+from backhoe.sim.recording import Recording
 
 SRC = str(Path(backhoe.__file__).parents[1])
 
@@ -125,6 +129,63 @@ def test_kernel_equals_numpy_path(case, request, requires_numba):
         if atol is None:  # relative to the peak
             rtol, atol = 0, rtol * np.abs(ref).max()
         np.testing.assert_allclose(getattr(b, field), ref, rtol=rtol, atol=atol, err_msg=field)
+
+
+def _same_outcomes(a, b):
+    for k, x in vars(a).items():
+        y = getattr(b, k)
+        if x is None or y is None or isinstance(x, tuple):
+            assert x == y, k
+        else:
+            np.testing.assert_array_equal(np.asarray(y), np.asarray(x), err_msg=k)
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_kernel_outcomes_equal_those_of_its_arrays_and_lean_recording(case, request,
+                                                                      requires_numba):  # fmt: skip
+    """The outcomes the kernel counts as it runs equal outcomes_of on its full recording (the
+    numpy path's computation), and record="outcomes" (nothing kept) or a subset gives the same
+    outcomes with the left-out series None."""
+    name, cycle, kw, _ = CASES[case]
+    m = request.getfixturevalue(name)
+    kw = {k: v(m) if callable(v) and k in ("model", "q0") else v for k, v in kw.items()}
+    full = backhoe.simulate(m, cycle, dt=1e-2, fast=True, **kw)
+    from_arrays = result_module.outcomes_of(
+        _recording_of(full), _run_like(full, m, kw), full.t
+    )  # fmt: skip
+    _same_outcomes(full.outcomes, from_arrays)
+    lean = backhoe.simulate(m, cycle, dt=1e-2, fast=True, record="outcomes", **kw)
+    _same_outcomes(full.outcomes, lean.outcomes)
+    assert lean.success == full.success and lean.q is None and lean.soil_force is None
+    some = backhoe.simulate(m, cycle, dt=1e-2, fast=True, record=["q", "soil_force"], **kw)
+    _same_outcomes(full.outcomes, some.outcomes)
+    np.testing.assert_array_equal(some.q, full.q)
+    np.testing.assert_array_equal(some.soil_force, full.soil_force)
+    assert some.tau is None and some.payload_volume is None
+
+
+def _recording_of(r):
+    """The Recording of a kernel run's result, without the kernel's statistics."""
+    one = r.q.ndim == 2
+    arrays = [x[None] if one else x for x in (r.q, r.qd, r.qdd, r.tau, r.tau_command,
+                                              r.cylinder_force, r.soil_force, r.payload_volume)]  # fmt: skip
+    ok = np.asarray(r.outcomes.integration_ok).reshape(-1)
+    return Recording(*arrays, r.t.size, ok)
+
+
+def _run_like(r, m, kw):
+    """What outcomes_of reads of a Run, for the result r of simulate(m, ..., **kw)."""
+    lo, hi = backhoe.joint_limits(m).T
+    hyd = m.hydraulics.cylinders
+    plant = SimpleNamespace(lo=lo, hi=hi, push=np.array([c.push_capacity for c in hyd]),
+                            pull=np.array([c.pull_capacity for c in hyd]))  # fmt: skip
+    q_ref = r.q_ref if r.q_ref.ndim == 2 else r.q_ref[0]
+    return SimpleNamespace(
+        B=1 if r.q.ndim == 2 else r.q.shape[0], n=m.n, single=r.q.ndim == 2, machine=m,
+        ref=SimpleNamespace(traj=SimpleNamespace(q=q_ref)), plant=plant,
+        tracking_tolerance=backhoe.sim.setup.TRACKING_TOLERANCE, force_limits=True,
+        end_stops=True,
+    )  # fmt: skip
 
 
 def _assert_dump_empties_the_bucket(m, a):

@@ -11,7 +11,7 @@ import numpy as np
 
 from backhoe.sim.kernel import codegen
 from backhoe.sim.kernel import soil as kernel_soil
-from backhoe.sim.recording import Recording
+from backhoe.sim.recording import Recording, stats_layout
 from backhoe.sim.reference import plane_axes, stage_loads
 from backhoe.soil.interaction import soil_state
 
@@ -36,38 +36,48 @@ def _soil_args(run, j):
     )  # fmt: skip
 
 
-def _recording(B, N, n, tip_force):
+def _recording(B, N, n, tip_force, keep):
     """The recording the kernel fills: every sample it runs is written (and the recording is cut
-    there), so only the tip force, left alone without loads or soil, starts at zero."""
-    e = [np.empty((B, N, n)) for _ in range(5)]
-    F = np.empty((B, N, 3)) if tip_force else np.zeros((B, N, 3))
-    return Recording(*e, np.empty((B, N, 3)), F, np.empty((B, N)), N, np.ones(B, dtype=bool))
+    there), so only the tip force, left alone without loads or soil, starts at zero. An output
+    not kept has one row per rollout, which the kernel writes over."""
+    rows = [N if k else 1 for k in keep]
+    e = [np.empty((B, r, n)) for r in rows[:5]]
+    F = (np.empty if tip_force else np.zeros)((B, rows[6], 3))
+    return Recording(*e, np.empty((B, rows[5], 3)), F, np.empty((B, rows[7])), N,
+                     np.ones(B, dtype=bool), stats=np.empty((B, stats_layout(n)["size"])),
+                     ran=np.empty(B, dtype=np.int64))  # fmt: skip
 
 
 def run_compiled(run) -> Recording:
     m, B, N = run.machine, run.B, run.t_grid.size
     ctrl, plant = run.loop.ctrl, run.plant
     loads = stage_loads(run.ref.traj) if run.loads_active else None
-    rec = _recording(B, N, run.n, tip_force=loads is not None or run.soil is not None)
+    tip = loads is not None or run.soil is not None
+    keep = list(run.record)
+    if keep[6] and tip and m.n > 3:  # the base frame's tip force needs the swing angle
+        keep[0] = True
+    rec = _recording(B, N, run.n, tip_force=tip, keep=keep)
     euler = run.integrator == "semi-implicit-euler"
+    tol = np.inf if run.tracking_tolerance is None else run.tracking_tolerance
     if run.soil is not None:  # the numpy soil model once: the same checks and errors
         soil_state(m, run.q0, run.qd0, run.soil, run.soil_model, run.terrain, np.zeros(B))
 
     def rollout(j):  # one rollout on the kernel, written into block j of the recording
         soil_j = _soil_args(run, j)
         mine = (rec.q[j], rec.qd[j], rec.qdd[j], rec.tau[j], rec.cmd[j], rec.f[j],
-                np.empty((N, 2)), rec.V[j])  # fmt: skip
-        ran, Qf, *_, FSf, _ = codegen.run_fast(
+                np.empty((rec.F.shape[1], 2)), rec.V[j], rec.stats[j])  # fmt: skip
+        ran, Qf, *_, FSf, _, _ = codegen.run_fast(
             m, run.model, run.ref.traj, run.q0[j], run.qd0[j], run.controller,
             ctrl.kp[j] if ctrl.kp.ndim == 2 else ctrl.kp,
             ctrl.kd[j] if ctrl.kd.ndim == 2 else ctrl.kd, run.force_limits, run.end_stops,
             plant.stop_k, plant.stop_c, plant.lo, plant.hi, loads=loads, soil=soil_j, out=mine,
-            euler=euler,
+            euler=euler, tol=tol, keep=keep,
         )  # fmt: skip
-        if (loads is not None or soil_j is not None) and m.n == 3:  # the plane is the base's
+        if tip and keep[6] and m.n == 3:  # the plane is the base's
             rec.F[j, :, :2], rec.F[j, :, 2] = FSf, 0.0
-        elif loads is not None or soil_j is not None:  # the tip force in the base frame
+        elif tip and keep[6]:  # the tip force in the base frame
             rec.F[j] = np.einsum("nij,nj->ni", plane_axes(m, Qf), FSf)
+        rec.ran[j] = ran
         return ran
 
     # rollout 0 first (it compiles the kernel on a first call), then the rest in parallel
@@ -80,4 +90,9 @@ def run_compiled(run) -> Recording:
     if shortest < N:
         rec.stop(shortest, f"the state became non-finite at t = {run.t_grid[shortest]:.4f} s")
         rec.ok[:] = ran >= N
+        if all(keep):  # the outcomes of the recording cut at the shortest rollout, as before
+            rec.stats = None
+    for name, k in zip(("q", "qd", "qdd", "tau", "cmd", "f", "F", "V"), run.record, strict=True):
+        if not k:
+            setattr(rec, name, None)
     return rec

@@ -24,6 +24,7 @@ import numpy as np
 
 from backhoe.batching import MAX_MAGNITUDE
 from backhoe.dynamics import api as dyn
+from backhoe.sim.recording import stats_layout
 
 __all__ = ["SimulationResult", "Outcomes", "outcomes_of", "verdict"]
 
@@ -161,6 +162,8 @@ def outcomes_of(rec, run, t, acted=None) -> Outcomes:
     """The checks of a recording (rollout-major arrays cut to its N samples). The energy is not
     among them: it is a function of q and qd, which are checked, and costs more than the run
     (it is computed on first use)."""
+    if rec.stats is not None:
+        return _assemble(run, *_checks_of_stats(rec, run, t))
     N, B = rec.N, run.B
     with np.errstate(all="ignore"):
         arrays = [rec.q, rec.qd, rec.qdd, rec.tau, rec.cmd, rec.F] + (
@@ -202,6 +205,29 @@ def outcomes_of(rec, run, t, acted=None) -> Outcomes:
                                                           strict=True)]  # fmt: skip
         share_s, any_s = _column_stats(past) if N else (np.zeros((B, run.n)), np.zeros(B, bool))
         stops = ~any_s if run.end_stops else None
+    return _assemble(run, integration, err_max, exceeded, track, share_f, force, share_s, stops)
+
+
+def _checks_of_stats(rec, run, t):
+    """The checks of outcomes_of from the compiled kernel's statistics (rec.stats, over each
+    rollout's own rec.ran samples; the same numbers outcomes_of gets from the arrays)."""
+    lay, st, ran = stats_layout(run.n), rec.stats, rec.ran
+    with np.errstate(all="ignore"):
+        per = np.maximum(ran, 1)[:, None].astype(float)
+        integration = rec.ok & (st[:, lay["nonfinite"]] == 0)
+        err_max = np.where((ran > 0)[:, None], st[:, lay["err_max"]], 0.0)
+        first = st[:, lay["first"]].astype(np.int64)
+        exceeded = np.where(first >= 0, t[np.maximum(first, 0)] if t.size else np.nan, np.nan)
+        track = first < 0
+        share_f = st[:, lay["forces"]] / per
+        force = ~(share_f > 0).any(axis=1) if run.force_limits else None
+        share_s = st[:, lay["stops"]] / per
+        stops = ~(share_s > 0).any(axis=1) if run.end_stops else None
+    return integration, err_max, exceeded, track, share_f, force, share_s, stops
+
+
+def _assemble(run, integration, err_max, exceeded, track, share_f, force, share_s, stops):
+    """Outcomes from the per-rollout checks ((B,) and (B, k) arrays)."""
     success = integration.copy()
     for check in (track, force, stops):
         if check is not None:

@@ -36,7 +36,7 @@ from backhoe.soil.interaction import MOBILISATION_DISTANCE
 
 __all__ = ["Run", "prepare", "INTEGRATORS", "MAX_SAMPLES", "MAX_NUMPY_STEPS",
            "TRACKING_TOLERANCE", "MAX_GAINS_BYTES", "cycle_duration_bound", "real", "time_grid",
-           "check_size"]  # fmt: skip
+           "check_size", "RECORDABLE", "recorded"]  # fmt: skip
 
 INTEGRATORS = ("rk4", "solve_ivp", "semi-implicit-euler")
 #: the fixed-step integrators: the controller is digital, sampled once per step at 1/dt
@@ -47,6 +47,26 @@ MAX_ANGLE = 1e3  # rad: |q0| beyond it is a units error
 MAX_RATE = 1e3  # rad/s: |qd0| beyond it is a units error (hydraulic joints turn at ~1 rad/s)
 MAX_GAINS_BYTES = 1_000_000  # a gains file is a few lines of TOML
 TRACKING_TOLERANCE = math.radians(1.0)  # rad: default bound on max |q_ref - q|
+#: the time series simulate(record=...) can keep (SimulationResult's field names)
+RECORDABLE = ("q", "qd", "qdd", "tau", "tau_command", "cylinder_force", "soil_force",
+              "payload_volume")  # fmt: skip
+_RECORD_HELP = f'`record` must be "all", "outcomes" or a list of names from {RECORDABLE}'
+
+
+def recorded(record) -> tuple:
+    """simulate's `record` ("all", "outcomes" or names from RECORDABLE) as one bool per name."""
+    if isinstance(record, str):
+        if record not in ("all", "outcomes"):
+            raise InputError(f"{_RECORD_HELP}; got {record!r}")
+        return (record == "all",) * len(RECORDABLE)
+    try:
+        names = list(record)
+    except TypeError:
+        raise InputError(f"{_RECORD_HELP}; got {record!r}") from None
+    unknown = [x for x in names if x not in RECORDABLE]
+    if unknown:
+        raise InputError(f"`record` names {unknown}, which are not among {RECORDABLE}")
+    return tuple(x in names for x in RECORDABLE)
 
 
 def real(name, value, *, low=None, strict=True, integer=False):
@@ -124,6 +144,7 @@ class Run:
     atol: float
     tracking_tolerance: float | None
     use_fast: bool = False
+    record: tuple = (True,) * len(RECORDABLE)  # the kept time series, one bool per RECORDABLE
 
     @property
     def B(self) -> int:
@@ -248,7 +269,7 @@ def _compiled(run: Run, noise: float, fast) -> bool:
 
 def prepare(machine, cycle, controller, soil, dt, integrator, *, gains, model, noise, seed,
             soil_model, terrain, q0, qd0, duration, force_limits, end_stops, hold, cycle_loads,
-            fast, oversample, rtol, atol, tracking_tolerance) -> Run:  # fmt: skip
+            fast, oversample, rtol, atol, tracking_tolerance, record=None) -> Run:  # fmt: skip
     """Check the arguments of :func:`backhoe.simulate` and build the run (see there)."""
     if integrator not in INTEGRATORS:
         raise InputError(f"`integrator` must be one of {INTEGRATORS}; got {integrator!r}")
@@ -318,6 +339,7 @@ def prepare(machine, cycle, controller, soil, dt, integrator, *, gains, model, n
         integrator=integrator, hold=bool(hold), cycle_loads=bool(cycle_loads),
         force_limits=bool(force_limits), end_stops=bool(end_stops), rtol=rtol, atol=atol,
         tracking_tolerance=None if ctrl is None else tracking_tolerance,
+        record=(True,) * len(RECORDABLE) if record is None else tuple(record),
     )  # fmt: skip
     run.use_fast = _compiled(run, noise, fast)
     if not run.use_fast and ref is not None and t_grid.size > MAX_NUMPY_STEPS:

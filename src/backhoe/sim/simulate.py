@@ -25,12 +25,12 @@ from backhoe.sim.ivp import run_ivp
 from backhoe.sim.plant import COULOMB_EPS, STOP_OMEGA, end_stop_stiffness
 from backhoe.sim.result import Outcomes, SimulationResult, outcomes_of
 from backhoe.sim.rk4 import run_rk4
-from backhoe.sim.setup import INTEGRATORS, TRACKING_TOLERANCE, prepare
+from backhoe.sim.setup import INTEGRATORS, RECORDABLE, TRACKING_TOLERANCE, prepare, recorded
 
 ACTUATIONS = ("torque", "hydraulic")
 
 __all__ = ["SimulationResult", "Outcomes", "simulate", "INTEGRATORS", "ACTUATIONS", "end_stop_stiffness",
-           "STOP_OMEGA", "COULOMB_EPS", "TRACKING_TOLERANCE"]  # fmt: skip
+           "STOP_OMEGA", "COULOMB_EPS", "TRACKING_TOLERANCE", "RECORDABLE"]  # fmt: skip
 
 
 def simulate(
@@ -61,6 +61,7 @@ def simulate(
     tracking_tolerance: float = TRACKING_TOLERANCE,
     actuation: str = "torque",
     pressure0=None,
+    record="all",
 ) -> SimulationResult:
     """Simulate the machine following a cycle under a controller, or passively.
 
@@ -147,6 +148,14 @@ def simulate(
     pressure0 : {"static", "tank"}, array_like of shape (3, 2), or None
         actuation="hydraulic": the chamber pressures at the start [Pa gauge], cap then rod per
         cylinder; "static" (None) holds the start pose against gravity, "tank" is zero gauge.
+    record : "all", "outcomes" or a list of names
+        The time series the result keeps: "all" (default) every one; "outcomes" none (only
+        ``t``, ``q_ref``, ``qd_ref``, ``success`` and ``outcomes``, e.g. for a Monte Carlo that
+        wants the metrics); or some of RECORDABLE (q, qd, qdd, tau, tau_command,
+        cylinder_force, soil_force, payload_volume). The others are None in the result. The
+        outcomes are the same either way: the compiled kernel computes them over every sample
+        as it runs (so a lean run writes no large arrays), the numpy path from its full
+        recording. actuation="torque" only.
 
     Returns
     -------
@@ -169,16 +178,18 @@ def simulate(
                           duration=duration, end_stops=end_stops, hold=hold,
                           cycle_loads=cycle_loads, oversample=oversample, rtol=rtol, atol=atol,
                           tracking_tolerance=tracking_tolerance, pressure0=pressure0,
-                          force_limits=force_limits, model=model, noise=noise, fast=fast)  # fmt: skip
+                          force_limits=force_limits, model=model, noise=noise, fast=fast,
+                          record=record)  # fmt: skip
     if pressure0 is not None:
         raise InputError('`pressure0` is for actuation="hydraulic"')
+    keep = recorded(record)
     integrator = "rk4" if integrator is None else integrator
     run = prepare(
         machine, cycle, controller, soil, dt, integrator, gains=gains, model=model, noise=noise,
         seed=seed, soil_model=soil_model, terrain=terrain, q0=q0, qd0=qd0, duration=duration,
         force_limits=force_limits, end_stops=end_stops, hold=hold, cycle_loads=cycle_loads,
         fast=fast, oversample=oversample, rtol=rtol, atol=atol,
-        tracking_tolerance=tracking_tolerance,
+        tracking_tolerance=tracking_tolerance, record=keep,
     )  # fmt: skip
     if run.use_fast:
         from backhoe.sim.compiled import run_compiled  # imports numba (0.8 s): only when used
@@ -211,16 +222,20 @@ def _result(run, rec) -> SimulationResult:
         q_ref=reference(None if ref is None else ref.q),
         qd_ref=reference(None if ref is None else ref.qd),
         cylinder_force=shape(rec.f), soil_force=shape(rec.F),
-        payload_volume=rec.V[0, :N] if run.single else rec.V[:, :N],
+        payload_volume=None if rec.V is None else (rec.V[0, :N] if run.single else rec.V[:, :N]),
         _machine=run.machine, end_stop_events=rec.events, success=bool(rec.ok.all()),
         message=rec.message,
     )  # fmt: skip
     out = outcomes_of(rec, run, result.t)
-    return dataclasses.replace(result, success=bool(np.all(out.success)), outcomes=out)
+    dropped = {k: None for k, kept in zip(RECORDABLE, run.record, strict=True) if not kept}
+    return dataclasses.replace(result, success=bool(np.all(out.success)), outcomes=out, **dropped)
 
 
-def _hydraulic(machine, cycle, controller, soil, dt, integrator, *, model, noise, fast, **kw):
+def _hydraulic(machine, cycle, controller, soil, dt, integrator, *, model, noise, fast, record,
+               **kw):  # fmt: skip
     """simulate(actuation="hydraulic"): the circuit drives the cylinders."""
+    if not (isinstance(record, str) and record == "all"):
+        raise InputError('`record` is for actuation="torque"; the hydraulic run records all')
     if model is not None:
         raise InputError("`model` is for the torque controllers; the valve servo uses none")
     if noise:

@@ -32,6 +32,7 @@ from backhoe.dynamics import cache, lagrange
 from backhoe.model import constants
 from backhoe.sim.kernel import arms, hydraulic
 from backhoe.sim.kernel import soil as kernel_soil
+from backhoe.sim.recording import stats_layout
 from backhoe.soil import interaction as soil_interaction
 from backhoe.soil import models as soil_models
 
@@ -40,16 +41,21 @@ try:  # optional speed-up
 except ImportError:  # pragma: no cover - exercised only without numba
     numba = None
 
-__all__ = ["available", "run_fast", "build", "build_hydraulic", "Build", "KernelArgs", "KernelOut"]
+__all__ = ["available", "run_fast", "build", "build_hydraulic", "Build", "KernelArgs", "KernelOut",
+           "RECORDED"]
 
 #: the jitted entry's inputs (one record instead of ~45 positional arguments)
 KernelArgs = namedtuple(
     "KernelArgs",
     "same euler q_0 qd_0 T qref qdref qddref kp kd law off g geo arm_min push pull limits stops lo hi"
-    " sk sc visc coul eps la loads FL P px py capacity density pay_0 DF",
+    " sk sc visc coul eps la loads FL P px py capacity density pay_0 DF tol keep",
 )
-#: its outputs, filled in place
-KernelOut = namedtuple("KernelOut", "Q QD QDD TAU CMD F FS PV")
+#: its outputs, filled in place; an output left out of the recording (``keep`` 0) is one row,
+#: written over at every sample. ST holds the outcome statistics (see stats_layout)
+KernelOut = namedtuple("KernelOut", "Q QD QDD TAU CMD F FS PV ST")
+#: the recorded outputs, in the order of ``KernelArgs.keep``
+RECORDED = KernelOut._fields[:8]
+
 
 _HERE = Path(__file__).parent
 # what the generated module depends on besides the machines' numbers: numba's cache freezes the
@@ -254,9 +260,13 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
     for name, arr in (("pu", "push"), ("pl", "pull"), ("am", "arm_min"), ("la", "la")):
         emit(1, f"{names(name + '{j}', C3)} = {names(arr + '[{j}]', C3)}")
     emit(1, "f0 = f1 = f2 = 0.0", "pay = pay_0", "mob = 0.0", "warm = np.nan", "dumped = 0.0")
+    emit(1, *(f"k{x} = keep[{c}]" for c, x in enumerate(RECORDED)))
+    # the outcome statistics, accumulated over the samples (stats_layout)
+    emit(1, names("em{j}") + " = " + names("np.nan"), names("ns{j}") + " = " + names("0"),
+         "nf0 = nf1 = nf2 = 0", "first = -1", "nonfin = 0", "ran = N")  # fmt: skip
     emit(1, "for i in range(N):")
     finite = " and ".join(f"isfinite(q{j}) and isfinite(v{j})" for j in J)
-    emit(2, f"if not ({finite} and isfinite(pay)):", "    return i")
+    emit(2, f"if not ({finite} and isfinite(pay)):", "    ran = i", "    break")
     state = names("q{j}") + ", " + names("v{j}")
     # the controller, from its own model, held over the step
     trig(2, "q{j}")
@@ -288,10 +298,12 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
     emit(2, "pay1 = pay", "mob1 = mob")
     accel(2, "q{j}", "v{j}", "a1_{j}", 1)
     for j in J:
-        emit(2, f"Q[i, {j}], QD[i, {j}], QDD[i, {j}] = q{j}, v{j}, a1_{j}")
-        emit(2, f"TAU[i, {j}], CMD[i, {j}] = t{j}, u{j}")
-    emit(2, "F[i, 0], F[i, 1], F[i, 2] = f0, f1, f2", "FS[i, 0], FS[i, 1], PV[i] = sfx, sfy, pay")
-    emit(2, "if i == N - 1:", "    return N")
+        emit(2, f"Q[i * kQ, {j}], QD[i * kQD, {j}], QDD[i * kQDD, {j}] = q{j}, v{j}, a1_{j}")
+        emit(2, f"TAU[i * kTAU, {j}], CMD[i * kCMD, {j}] = t{j}, u{j}")
+    emit(2, "F[i * kF, 0], F[i * kF, 1], F[i * kF, 2] = f0, f1, f2",
+         "FS[i * kFS, 0], FS[i * kFS, 1], PV[i * kPV] = sfx, sfy, pay")  # fmt: skip
+    L.extend(_stats_lines(2, n))
+    emit(2, "if i == N - 1:", "    break")
     emit(2, "h = T[i + 1] - T[i]  # the sample grid shortens steps to fit segment durations")
     emit(2, "if euler:  # semi-implicit Euler: the rates first, the angles with the new rates")
     for j in J:
@@ -316,8 +328,42 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
     if soil:
         L.extend(_payload_lines(2, "pay + h / 6 * (rt1 + 2 * rt2 + 2 * rt3 + rt4)",
                                 "mob += h / 6 * (mr1 + 2 * mr2 + 2 * mr3 + mr4)"))  # fmt: skip
-    emit(1, "return N")
+    emit(1, *(f"ST[{j}], ST[{n + j}] = em{j}, ns{j}" for j in J))
+    emit(1, *(f"ST[{2 * n + c}] = nf{c}" for c in C3))
+    emit(1, f"ST[{2 * n + 3}], ST[{2 * n + 4}] = first, nonfin", "return ran")
     return "\n".join(L)
+
+
+def _stats_lines(ind: int, n: int) -> list[str]:
+    """Sample i's part of the outcome statistics (as backhoe.sim.result.outcomes_of computes
+    them from the recorded arrays): tracking error, end-stop and force-limit samples, and
+    whether every output is finite."""
+    k, J = n - 3, range(n)
+    outs = [f"a1_{j}" for j in J] + [f"t{j}" for j in J] + [f"u{j}" for j in J]
+    outs += ["f0", "f1", "f2", "sfx", "sfy"]
+    lines = [f"if not ({' and '.join(f'isfinite({x})' for x in outs)}):", "    nonfin += 1"]
+    lines.append("bad = False")
+    for j in J:
+        lines += [
+            f"e = abs(qref[i, {j}] - q{j})",
+            f"if e > em{j} or em{j} != em{j}:  # np.fmax: NaN only if every sample is",
+            f"    em{j} = e",
+            "if not (e <= tol):",
+            "    bad = True",
+            f"if q{j} > hi{j} or q{j} < lo{j}:",
+            f"    ns{j} += 1",
+        ]
+    lines += ["if bad and first < 0:", "    first = i"]
+    for c in range(3):
+        t, u = f"t{k + c}", f"u{k + c}"
+        lines += [
+            "if limits:",
+            f"    if abs({t} - {u}) > 1e-9 * (abs({u}) + 1.0):",
+            f"        nf{c} += 1",
+            f"elif f{c} > pu{c} or f{c} < -pl{c}:",
+            f"    nf{c} += 1",
+        ]
+    return ["    " * ind + s for s in lines]
 
 
 # qdd = M^-1 e for 3 joints: the cofactors c_ij of A (= M), (M^-1)_ij = c_ji / det
@@ -476,7 +522,7 @@ def _build(machine, model, unit) -> Build:
 _BUILDS: dict[str, Build] = {}
 
 
-def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k, stop_c, lo, hi, loads=None, soil=None, out=None, euler=False):  # fmt: skip
+def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k, stop_c, lo, hi, loads=None, soil=None, out=None, euler=False, tol=np.inf, keep=None):  # fmt: skip
     """The compiled RK4 loop (semi-implicit Euler with `euler`) for one rollout.
 
     loads : (N, 3, 2) or None
@@ -488,10 +534,16 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
         dump (N,) (the payload's fraction left at the samples of a dump segment, NaN elsewhere).
 
     out : tuple of arrays or None
-        (Q, QD, QDD, TAU, CMD, F, FS, PV) to fill (C-contiguous, the shapes below); default new.
+        (Q, QD, QDD, TAU, CMD, F, FS, PV, ST) to fill (C-contiguous, the shapes below; an
+        output not kept has one row); default new.
+    tol : float
+        The tracking tolerance [rad] of the outcome statistics ST.
+    keep : (8,) ints or None
+        1 to record each of RECORDED at every sample, 0 to write it over in its one row;
+        None keeps all.
 
     Returns (N run, Q, QD, QDD, TAU, CMD, F (N, 3) cylinder forces, FS (N, 2) tip force in the
-    digging plane, PV (N,) payload volume).
+    digging plane, PV (N,) payload volume, ST (stats_layout) outcome statistics).
     """
     same = model is machine or model.parameter_key() == machine.parameter_key()
     kernel = build(machine, None if same else model, None if soil is None else soil["unit"]).kernel
@@ -503,8 +555,10 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
             np.zeros((N, 3)),
             np.zeros((N, 2)),
             np.zeros(N),
+            np.zeros(stats_layout(n)["size"]),
         )
     out = KernelOut(*out)
+    keep = np.ones(len(RECORDED), np.int64) if keep is None else np.asarray(keep, np.int64)
     if soil is None:
         soil = dict(P=np.zeros(kernel_soil._SIZE), px=np.zeros(1), py=np.zeros(1),
                     capacity=0.0, density=0.0)  # fmt: skip
@@ -524,6 +578,7 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
         P=soil["P"], px=soil["px"], py=soil["py"], capacity=float(soil["capacity"]),
         density=float(soil["density"]), pay_0=0.0,
         DF=np.ascontiguousarray(soil.get("dump", np.full(1, np.nan)), dtype=float),
+        tol=float(tol), keep=keep,
     )  # fmt: skip
     ran = kernel(args, out)
     return (ran, *out)
