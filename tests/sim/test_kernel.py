@@ -26,8 +26,8 @@ import backhoe
 import backhoe.sim.setup
 from backhoe.dynamics import cache, lagrange, symbolic
 from backhoe.hydraulics.api import cylinder_jacobian
-from backhoe.sim.kernel import arms, codegen  # numba itself is imported there, optionally
 from backhoe.sim import result as result_module
+from backhoe.sim.kernel import arms, codegen  # numba itself is imported there, optionally
 from backhoe.sim.kernel import soil as kernel_soil
 from backhoe.sim.recording import Recording
 

@@ -41,8 +41,16 @@ try:  # optional speed-up
 except ImportError:  # pragma: no cover - exercised only without numba
     numba = None
 
-__all__ = ["available", "run_fast", "build", "build_hydraulic", "Build", "KernelArgs", "KernelOut",
-           "RECORDED"]
+__all__ = [
+    "available",
+    "run_fast",
+    "build",
+    "build_hydraulic",
+    "Build",
+    "KernelArgs",
+    "KernelOut",
+    "RECORDED",
+]
 
 #: the jitted entry's inputs (one record instead of ~45 positional arguments)
 KernelArgs = namedtuple(
