@@ -164,7 +164,7 @@ def load_cycle(name_or_path) -> Cycle:
     """
     if isinstance(name_or_path, Cycle):
         return name_or_path
-    if isinstance(name_or_path, str) and name_or_path in cycle_names():
+    if isinstance(name_or_path, str) and name_or_path in _builtin_names():
         return _builtin_cycle(name_or_path)  # package data: read once
     return _read_cycle(name_or_path)
 
@@ -175,6 +175,11 @@ def _read_cycle(name_or_path) -> Cycle:
         label="cycle", error=InputError,
     )  # fmt: skip
     return cycle_from_dict(data, source=source)
+
+
+@functools.lru_cache(maxsize=1)
+def _builtin_names() -> frozenset:
+    return frozenset(cycle_names())  # package data: listed once
 
 
 @functools.lru_cache(maxsize=32)

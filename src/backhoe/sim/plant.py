@@ -54,7 +54,6 @@ class Plant:
         mobilisation_distance=MOBILISATION_DISTANCE,
     ):  # fmt: skip
         self.m = machine
-        self.cm = lagrange.compiled_model(machine)
         self.k = machine.n - 3
         self.hyd = machine.hydraulics
         self.force_limits = force_limits and self.hyd is not None
@@ -74,6 +73,11 @@ class Plant:
             self.unit = payload_unit(machine)
             self.density = soil.gamma / STANDARD_GRAVITY if hasattr(soil, "gamma") else 0.0
             self.capacity = machine.bucket.heaped_capacity
+
+    @functools.cached_property
+    def cm(self):
+        """The plant's compiled M, C, G (the numpy path's; built on first use)."""
+        return lagrange.compiled_model(self.m)
 
     @functools.cached_property
     def unit_model(self):

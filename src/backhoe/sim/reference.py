@@ -13,6 +13,7 @@ import numpy as np
 from backhoe.cycles.sampling import sample_cycle
 from backhoe.cycles.spec import load_cycle
 from backhoe.kinematics.chain import dh_transform
+from backhoe.sim.memo import by_identity
 
 __all__ = [
     "Reference",
@@ -78,6 +79,16 @@ def sampled(machine, cycle, dt: float):
     contents and step (its arrays read-only): sampling through the inverse kinematics costs
     about as much as a compiled run of the hydraulic kernel."""
     cyc = load_cycle(cycle)
+    if not cyc.start.flags.writeable:  # a built-in cycle: immutable, so known by identity
+        return by_identity(_BY_ID, (machine, cyc), float(dt),
+                           lambda: _sampled(machine, cyc, dt), size=_SAMPLED_MAX)  # fmt: skip
+    return _sampled(machine, cyc, dt)
+
+
+_BY_ID: dict = {}
+
+
+def _sampled(machine, cyc, dt: float):
     key = (machine.parameter_key(), hashlib.sha256(pickle.dumps(cyc)).hexdigest(), float(dt))
     traj = _SAMPLED.pop(key, None)
     if traj is None:

@@ -28,6 +28,7 @@ from backhoe.errors import InputError
 from backhoe.hydraulics.api import joint_limits
 from backhoe.sim import kernel
 from backhoe.sim.loop import Loop
+from backhoe.sim.memo import by_identity
 from backhoe.sim.plant import STOP_OMEGA, Plant
 from backhoe.sim.reference import Reference, dump_fractions, segment_loads_act
 from backhoe.soil import stack_soils
@@ -88,6 +89,15 @@ def cycle_duration_bound(machine, cycle) -> float:
     """An upper bound of the cycle's duration [s] without sampling it: the stated durations, and
     for rate-limited segments the trapezoid over the longest travel they can ask."""
     cyc = load_cycle(cycle)
+    if not cyc.start.flags.writeable:  # a built-in cycle: immutable, so known by identity
+        return by_identity(_BOUNDS, (machine, cyc), None, lambda: _duration_bound(machine, cyc))
+    return _duration_bound(machine, cyc)
+
+
+_BOUNDS: dict = {}
+
+
+def _duration_bound(machine, cyc) -> float:
     lo, hi = joint_limits(machine).T
     prev = np.array(cyc.start, dtype=float) if len(cyc.start) == machine.n else None
     total = 0.0

@@ -32,6 +32,7 @@ from backhoe.dynamics import cache, lagrange
 from backhoe.model import constants
 from backhoe.sim.kernel import arms, hydraulic
 from backhoe.sim.kernel import soil as kernel_soil
+from backhoe.sim.memo import by_identity
 from backhoe.sim.recording import stats_layout
 from backhoe.soil import interaction as soil_interaction
 from backhoe.soil import models as soil_models
@@ -419,7 +420,7 @@ def _module_source(plant, model, unit, on_disk: bool) -> str:
         "from backhoe.sim.kernel.arms import moment_arms_cs as arms_cs\n"
         "from backhoe.sim.kernel.soil import soil_on_tip_cs, tip_force_torques_cs\n\n"
         # fastmath without its no-NaN/no-Inf assumptions: the loop tests isfinite
-        f"_jit = njit(cache={on_disk}, error_model='numpy', nogil=True, fastmath={_FASTMATH!r})",
+        f"_jit = njit(cache={on_disk}, error_model='numpy', nogil=True, fastmath={_FASTMATH!r}, _nrt=False)",
     ]
     if model is None:
         parts += _closed_forms(plant, "dyn_plant", "grav_model")
@@ -571,13 +572,15 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
         soil = dict(P=np.zeros(kernel_soil._SIZE), px=np.zeros(1), py=np.zeros(1),
                     capacity=0.0, density=0.0)  # fmt: skip
     f = np.asarray
+    geo, arm_min, push, pull = by_identity(_CYLINDERS, (machine,), None, lambda: (
+        arms.geometry(machine), arms.arm_min(machine),
+        np.array([c.push_capacity for c in hyd.cylinders]),
+        np.array([c.pull_capacity for c in hyd.cylinders])))  # fmt: skip
     args = KernelArgs(
         same=same, euler=bool(euler), q_0=np.array(q0, float), qd_0=np.array(qd0, float), T=ref.t, qref=ref.q,
         qdref=ref.qd, qddref=ref.qdd, kp=f(kp, float), kd=f(kd, float),
         law=0 if law == "computed-torque" else 1, off=f(machine.theta_offset, float),
-        g=f(machine.gravity, float), geo=arms.geometry(machine), arm_min=arms.arm_min(machine),
-        push=np.array([c.push_capacity for c in hyd.cylinders]),
-        pull=np.array([c.pull_capacity for c in hyd.cylinders]),
+        g=f(machine.gravity, float), geo=geo, arm_min=arm_min, push=push, pull=pull,
         limits=bool(force_limits), stops=bool(end_stops), lo=f(lo, float), hi=f(hi, float),
         sk=f(stop_k, float), sc=f(stop_c, float), visc=f(machine.friction_viscous, float),
         coul=f(machine.friction_coulomb, float), eps=1e-3, la=f(machine.a[n - 3:], float),
@@ -590,6 +593,9 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
     )  # fmt: skip
     ran = kernel(args, out)
     return (ran, *out)
+
+
+_CYLINDERS: dict = {}  # the kernel's cylinder numbers by machine
 
 
 # --------------------------------------------------------------------------------------------
