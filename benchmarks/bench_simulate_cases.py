@@ -1,6 +1,10 @@
 """Wall time of backhoe.simulate end to end (sampling the cycle included) for the cases the
 compiled kernel covers, at 1 kHz under computed torque unless stated; best of --repeat runs
-after one warm-up run (which compiles). Run by hand: it is not a test and asserts nothing.
+after one warm-up run (which compiles), with every time series recorded and with
+``record="outcomes"`` (only the outcomes, which the kernel counts as it runs). The hydraulic rows
+drive the machine's [circuit] under the valve servo on the ROS2 kernel (``actuation=
+"hydraulic"``), which records everything. The load average is printed before and after.
+Run by hand: it is not a test and asserts nothing.
 
     .venv/bin/python benchmarks/bench_simulate_cases.py [--dt 0.001] [--repeat 5]
 """
@@ -8,6 +12,7 @@ after one warm-up run (which compiles). Run by hand: it is not a test and assert
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import time
 
@@ -33,7 +38,20 @@ CASES = [
      dict(cycle_loads=False)),
     ("work-cycle-swing (4-DOF) in loam (McKyes)", "mini-backhoe-swing", "work-cycle-swing",
      dict(soil="loam", terrain="flat:-0.6")),
+    ("paper-dig, hydraulic circuit (valve servo, ROS2)", "mini-backhoe", "paper-dig",
+     dict(actuation="hydraulic", controller="valve-servo", cycle_loads=False)),
+    ("work-cycle, hydraulic circuit (valve servo, ROS2)", "mini-backhoe", "work-cycle",
+     dict(actuation="hydraulic", controller="valve-servo")),
 ]  # fmt: skip
+
+
+def best_of(k, fn):
+    best = np.inf
+    for _ in range(k):
+        t0 = time.perf_counter()
+        r = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, r
 
 
 def main() -> None:
@@ -46,21 +64,31 @@ def main() -> None:
     print(f"{cpu_model()}, {usable_cpus()} usable CPUs, Python "
           f"{platform.python_version()}, NumPy {np.__version__}, numba {numba.__version__}")  # fmt: skip
     print(f"dt = {args.dt} s, best of {args.repeat} after a warm-up run\n")
-    print("| run | steps | first call [s] | wall time [ms] | us/step | x real time |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print(f"load average before: {os.getloadavg()[0]:.2f}")
+    print("| run | steps | first call [s] | wall time [ms] | us/step | x real time "
+          "| outcomes only [ms] | x real time |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for label, machine_name, cycle, kw in CASES:
         m = backhoe.load_machine(machine_name)
+        fast = {} if kw.get("actuation") == "hydraulic" else {"fast": True}
         t0 = time.perf_counter()
-        r = backhoe.simulate(m, cycle, dt=args.dt, fast=True, **kw)
+        backhoe.simulate(m, cycle, dt=args.dt, **fast, **kw)
         first = time.perf_counter() - t0
-        best = np.inf
-        for _ in range(args.repeat):
-            t0 = time.perf_counter()
-            r = backhoe.simulate(m, cycle, dt=args.dt, fast=True, **kw)
-            best = min(best, time.perf_counter() - t0)
-        assert r.outcomes.integration_ok, r.message  # paper-dig with its load fails its checks
+
+        def run(record="all", m=m, cycle=cycle, fast=fast, kw=kw):
+            more = {} if record == "all" else {"record": record}
+            return backhoe.simulate(m, cycle, dt=args.dt, **fast, **kw, **more)
+
+        best, r = best_of(args.repeat, run)
+        assert np.all(r.outcomes.integration_ok), r.message  # paper-dig with its load fails checks
+        lean = "-", "-"
+        if fast:
+            b, rl = best_of(args.repeat, lambda: run("outcomes"))
+            assert rl.success == r.success
+            lean = f"{b * 1e3:.1f}", f"{r.t[-1] / b:.0f}"
         print(f"| {label} | {r.t.size} | {first:.1f} | {best * 1e3:.1f} | "
-              f"{best / r.t.size * 1e6:.2f} | {r.t[-1] / best:.0f} |")  # fmt: skip
+              f"{best / r.t.size * 1e6:.2f} | {r.t[-1] / best:.0f} | {lean[0]} | {lean[1]} |")  # fmt: skip
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":
