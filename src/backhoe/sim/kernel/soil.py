@@ -36,7 +36,10 @@ MODEL_CODES = {"mckyes": MCKYES, "balovnev": BALOVNEV, "zelenin": ZELENIN, "cons
 
 # P[...]: indices of the packed parameters
 (_MODEL, _GAMMA, _C, _CA, _PHI, _DELTA, _BLOW, _WIDTH, _PLATE, _RLIP, _MOBD, _EDGE_T, _EDGE_A,
- _SIDE_T, _SIDE_L, _ZK, _CF, _CSPLIT, _INSIDE, _SIZE) = range(20)  # fmt: skip
+ _SIDE_T, _SIDE_L, _ZK, _CF, _CSPLIT, _INSIDE,
+ # Balovnev's numbers that depend on the soil and bucket only, computed once per rollout
+ _B_SP, _B_BIG, _B_XSTAR, _B_XFAN, _B_FAN0, _B_A2, _B_A3, _B_KA, _B_K0, _B_CCOT, _B_TD, _B_TE,
+ _SIZE) = range(32)  # fmt: skip
 
 
 def soil_parameters(
@@ -63,7 +66,23 @@ def soil_parameters(
     P[_SIDE_T], P[_SIDE_L] = g.side_plate_thickness, g.side_plate_length
     P[_ZK] = g.zelenin_coefficient if g.zelenin_coefficient is not None else np.nan
     P[_INSIDE] = interior_side(bucket)
+    if model == "balovnev":
+        _balovnev_parameters(P)
     return P
+
+
+def _balovnev_parameters(P) -> None:
+    """P's Balovnev slots; NaN where the soil makes them undefined, as the compiled
+    functions' numpy error model gives (a run with them reports a non-finite state)."""
+    ph, de = float(P[_PHI]), float(P[_DELTA])
+    try:
+        P[_B_SP : _B_FAN0 + 1] = balovnev_constants(ph, de)
+        P[_B_A2] = balovnev_coefficient(float(P[_EDGE_A]), ph, de)
+        P[_B_A3] = balovnev_coefficient(math.pi / 2, ph, de)
+        P[_B_KA], P[_B_K0] = (1 - math.sin(ph)) / (1 + math.sin(ph)), 1 - math.sin(ph)
+        P[_B_CCOT], P[_B_TD], P[_B_TE] = P[_C] / math.tan(ph), math.tan(de), math.tan(P[_EDGE_A])
+    except (ValueError, ZeroDivisionError, OverflowError):
+        P[_B_SP:_SIZE] = np.nan
 
 
 @jitable
@@ -170,16 +189,31 @@ def fee_beta(alpha, phi, delta, gd, c, ca, q, warm):
 
 
 @jitable
-def balovnev_coefficient(x, phi, delta):
-    """soil.models.balovnev_A on scalars."""
+def balovnev_constants(phi, delta):
+    """What balovnev_coefficient needs of the soil alone: (sin phi, the wall-friction angle
+    asin(sin delta / sin phi), the ends x* and x_fan of the Rankine and fan zones, the fan's
+    coefficient at its start)."""
     sp = math.sin(phi)
     big = math.asin(math.sin(delta) / sp)
     x_star = 0.5 * (big - delta)
     x_fan = 0.5 * (math.pi - delta - big)
-    rankine = (1.0 - sp * math.cos(2.0 * min(x, x_star))) / (1.0 - sp)
     fan_0 = (
         math.cos(delta) * (math.cos(delta) + math.sqrt(sp**2 - math.sin(delta) ** 2)) / (1.0 - sp)
     )
+    return sp, big, x_star, x_fan, fan_0
+
+
+@jitable
+def balovnev_coefficient(x, phi, delta):
+    """soil.models.balovnev_A on scalars."""
+    sp, big, x_star, x_fan, fan_0 = balovnev_constants(phi, delta)
+    return balovnev_from(x, phi, delta, sp, big, x_star, x_fan, fan_0)
+
+
+@jitable
+def balovnev_from(x, phi, delta, sp, big, x_star, x_fan, fan_0):
+    """balovnev_coefficient from balovnev_constants."""
+    rankine = (1.0 - sp * math.cos(2.0 * min(x, x_star))) / (1.0 - sp)
     if x <= x_star:
         return rankine
     if x < x_fan:
@@ -218,20 +252,17 @@ def cutting_force(P, d, alpha, q, warm):
         return scale * (F * math.sin(ad) + along * cot_a), scale * (-F * math.cos(ad) + along), beta
     cot_ad = math.cos(ad) / math.sin(ad)
     if model == BALOVNEV:
-        ka = (1 - math.sin(ph)) / (1 + math.sin(ph))
-        k0 = 1 - math.sin(ph)
-        ccot = c / math.tan(ph)
-        e, ea, s, ls = P[_EDGE_T], P[_EDGE_A], P[_SIDE_T], P[_SIDE_L]
+        ka, k0, ccot, td = P[_B_KA], P[_B_K0], P[_B_CCOT], P[_B_TD]  # soil_parameters
+        e, s, ls = P[_EDGE_T], P[_SIDE_T], P[_SIDE_L]
         e_in = min(e, d)
-        a1 = balovnev_coefficient(alpha, ph, de)
-        a2 = balovnev_coefficient(ea, ph, de)
-        a3 = balovnev_coefficient(math.pi / 2, ph, de)
+        a1 = balovnev_from(alpha, ph, de, P[_B_SP], P[_B_BIG], P[_B_XSTAR], P[_B_XFAN],
+                           P[_B_FAN0])  # fmt: skip
         cot_a = math.cos(alpha) / math.sin(alpha)
-        t1 = w * d * (1 + cot_a * math.tan(de)) * passive(a1, g * d / 2 + q, ccot)
-        t2 = w * e_in * (1 + math.tan(de) / math.tan(ea))
-        t2 = t2 * passive(a2, g * e_in / 2 + q + g * d * ka, ccot)
-        t3 = 2 * s * d * passive(a3, g * d / 2 + q, ccot)
-        t3 = t3 + 4 * ls * d * (k0 * (g * d / 2 + q) * math.tan(de) + P[_CA])
+        t1 = w * d * (1 + cot_a * td) * passive(a1, g * d / 2 + q, ccot)
+        t2 = w * e_in * (1 + td / P[_B_TE])
+        t2 = t2 * passive(P[_B_A2], g * e_in / 2 + q + g * d * ka, ccot)
+        t3 = 2 * s * d * passive(P[_B_A3], g * d / 2 + q, ccot)
+        t3 = t3 + 4 * ls * d * (k0 * (g * d / 2 + q) * td + P[_CA])
         fh = scale * (t1 + t2 + t3)
         return fh, -fh * cot_ad, math.nan
     # zelenin: the formula gives kgf
