@@ -46,12 +46,14 @@ CASES = [
 
 
 def best_of(k, fn):
-    best = np.inf
+    """(best wall time [s], best CPU time of this thread [s], the last result) of k calls. The
+    CPU time leaves out the time other jobs on a shared machine hold the core."""
+    best, cpu = np.inf, np.inf
     for _ in range(k):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         r = fn()
-        best = min(best, time.perf_counter() - t0)
-    return best, r
+        best, cpu = min(best, time.perf_counter() - t0), min(cpu, time.thread_time() - c0)
+    return best, cpu, r
 
 
 def main() -> None:
@@ -66,8 +68,8 @@ def main() -> None:
     print(f"dt = {args.dt} s, best of {args.repeat} after a warm-up run\n")
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     print("| run | steps | first call [s] | wall time [ms] | us/step | x real time "
-          "| outcomes only [ms] | x real time |")  # fmt: skip
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+          "| x real time (CPU) | outcomes only [ms] | x real time | x real time (CPU) |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for label, machine_name, cycle, kw in CASES:
         m = backhoe.load_machine(machine_name)
         fast = {} if kw.get("actuation") == "hydraulic" else {"fast": True}
@@ -79,15 +81,16 @@ def main() -> None:
             more = {} if record == "all" else {"record": record}
             return backhoe.simulate(m, cycle, dt=args.dt, **fast, **kw, **more)
 
-        best, r = best_of(args.repeat, run)
+        best, cpu, r = best_of(args.repeat, run)
         assert np.all(r.outcomes.integration_ok), r.message  # paper-dig with its load fails checks
-        lean = "-", "-"
+        lean = "-", "-", "-"
         if fast:
-            b, rl = best_of(args.repeat, lambda: run("outcomes"))
+            b, bc, rl = best_of(args.repeat, lambda: run("outcomes"))
             assert rl.success == r.success
-            lean = f"{b * 1e3:.1f}", f"{r.t[-1] / b:.0f}"
+            lean = f"{b * 1e3:.1f}", f"{r.t[-1] / b:.0f}", f"{r.t[-1] / bc:.0f}"
         print(f"| {label} | {r.t.size} | {first:.1f} | {best * 1e3:.1f} | "
-              f"{best / r.t.size * 1e6:.2f} | {r.t[-1] / best:.0f} | {lean[0]} | {lean[1]} |")  # fmt: skip
+              f"{best / r.t.size * 1e6:.2f} | {r.t[-1] / best:.0f} | {r.t[-1] / cpu:.0f} | "
+              f"{lean[0]} | {lean[1]} | {lean[2]} |")  # fmt: skip
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 

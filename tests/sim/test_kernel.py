@@ -162,6 +162,14 @@ def test_kernel_outcomes_equal_those_of_its_arrays_and_lean_recording(case, requ
     np.testing.assert_array_equal(some.q, full.q)
     np.testing.assert_array_equal(some.soil_force, full.soil_force)
     assert some.tau is None and some.payload_volume is None
+    with pytest.raises(backhoe.InputError, match="energy needs q and qd"):
+        _ = lean.energy
+
+
+def test_record_refuses_unknown_names(mini):
+    for bad in ("some", ["q", "torque"], 3):
+        with pytest.raises(backhoe.InputError, match="`record`"):
+            backhoe.simulate(mini, "paper-dig", dt=1e-2, record=bad)
 
 
 def _recording_of(r):

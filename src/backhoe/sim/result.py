@@ -24,6 +24,7 @@ import numpy as np
 
 from backhoe.batching import MAX_MAGNITUDE
 from backhoe.dynamics import api as dyn
+from backhoe.errors import InputError
 from backhoe.sim.recording import stats_layout
 
 __all__ = ["SimulationResult", "Outcomes", "outcomes_of", "verdict"]
@@ -113,6 +114,9 @@ class SimulationResult:
     def energy(self) -> np.ndarray:
         """Kinetic plus potential energy [J], (N,) or (B, N); computed on first use. NaN at the
         samples of a blown-up run whose state is beyond what the dynamics accept."""
+        if self.q is None or self.qd is None:
+            raise InputError('the energy needs q and qd, which simulate(record=...) left out; '
+                             'record them (record="all" or a list with "q" and "qd")')  # fmt: skip
         m = self._machine
         q, qd = np.asarray(self.q), np.asarray(self.qd)
         ok = np.all((np.abs(q) <= MAX_MAGNITUDE) & (np.abs(qd) <= MAX_MAGNITUDE), axis=-1)
