@@ -44,6 +44,8 @@ DEFERRED = {
     "backhoe.dynamics.symbolic": "imports SymPy (0.4-0.7 s); needed only when a disk cache misses or for LaTeX",
     "sympy": "as backhoe.dynamics.symbolic",
     "backhoe.dynamics.compiled": "imports numba (0.8 s); only the compiled dynamics need it",
+    "backhoe.kinematics.compiled": "imports numba (0.8 s); only the compiled tip kinematics need it",
+    "backhoe.hydraulics.compiled": "imports numba (0.8 s); only the compiled cylinder kinematics need it",
     "backhoe.sim.compiled": "imports numba (0.8 s); only a run on the compiled kernel needs it",
     "backhoe.sim.kernel.codegen": "imports numba (0.8 s); only a run on the compiled kernel needs it",
     "scipy.interpolate": "0.6 s to import; only the continuous-controller reference needs it",

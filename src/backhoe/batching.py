@@ -1,4 +1,7 @@
-"""Validation and batching of array arguments at the public boundary, shared by every layer."""
+"""Validation and batching of array arguments at the public boundary, shared by every layer,
+and the switch between the numpy path and the compiled kernels (``fast=``)."""
+
+import importlib.util
 
 import numpy as np
 
@@ -8,6 +11,67 @@ from backhoe.model.machine import Machine
 # the largest magnitude of a joint quantity (rad, rad/s, rad/s^2, N m) taken: with the machine
 # files' bounds (1e10 kg m^2, 100 m) no product of the dynamics can overflow below it
 MAX_MAGNITUDE = 1e12
+
+#: numba is installed (extra 'fast'): the compiled kernels can run
+HAS_NUMBA = importlib.util.find_spec("numba") is not None
+_FLOAT = np.dtype(float)
+
+# fast=None: the compiled kernels cost a numba import and a cache load (0.5-2 s in a fresh
+# process; a first compile on an empty cache ~10 s) that a one-shot call (a CLI command, a
+# test) never earns back. The numpy path runs until this process has spent about that long on
+# it, estimated per call (one account shared by every function with fast=); then, or once some
+# compiled kernels are loaded anyway, the compiled path runs.
+AUTO_SECONDS = 0.5  # s of numpy work before fast=None switches to the compiled kernels
+_numpy_seconds = 0.0
+_compiled_loaded = False
+
+
+def compiled_loaded() -> None:
+    """Record that compiled kernels were loaded in this process (fast=None then uses them)."""
+    global _compiled_loaded
+    _compiled_loaded = True
+
+
+def use_fast(fast, q, call_s: float, state_s: float, supported: bool = True) -> bool:
+    """Whether the compiled kernels run, for `fast` None (auto), True or False.
+
+    `call_s` and `state_s` [s] estimate the numpy path's cost per call and per state of `q`
+    (n,) or (N, n); `supported` is False when the call's options have no compiled kernel (the
+    caller raises for fast=True then)."""
+    global _numpy_seconds
+    if fast is None:
+        if not (HAS_NUMBA and supported):
+            return False
+        if _compiled_loaded:
+            return True
+        states = np.shape(q)[0] if np.ndim(q) == 2 else 1
+        _numpy_seconds += call_s + state_s * states
+        return _numpy_seconds > AUTO_SECONDS
+    if fast is False:
+        return False
+    if fast is not True:
+        raise InputError(f"`fast` must be True, False or None; got {short_repr(fast)}")
+    if not HAS_NUMBA:
+        raise InputError("`fast=True` needs numba (pip install backhoe[fast]); it is not installed")
+    return True
+
+
+def lean_rows(n: int, arrays) -> bool:
+    """Whether the arrays can go to compiled kernels as they are: float arrays of one shape (n,),
+    or C-contiguous of one shape (N, n), N >= 1 (the kernels then check finiteness and magnitude
+    themselves; anything else is validated in full)."""
+    first = arrays[0]
+    if type(first) is not np.ndarray:
+        return False
+    shape = first.shape
+    if len(shape) not in (1, 2) or shape[-1] != n or shape[0] == 0:
+        return False
+    for a in arrays:
+        if type(a) is not np.ndarray or a.dtype is not _FLOAT or a.shape != shape:
+            return False
+        if len(shape) == 2 and not a.flags.c_contiguous:
+            return False
+    return True
 
 
 def as_batch(name: str, value, n: int) -> tuple[np.ndarray, bool]:

@@ -21,7 +21,7 @@ import pytest
 from reference_models import random_machine, random_states
 
 import backhoe
-from backhoe.dynamics import api
+from backhoe import batching
 from backhoe.errors import BackhoeError, InputError
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
@@ -147,7 +147,7 @@ def test_the_lean_path_still_validates(fast, requires_numba):
 def test_without_numba_the_numpy_path_gives_the_numbers(monkeypatch):
     m = machine("mini-backhoe")
     st = m.state("paper-breakout")
-    monkeypatch.setattr(api, "_HAS_NUMBA", False)
+    monkeypatch.setattr(batching, "HAS_NUMBA", False)
     tau = backhoe.inverse_dynamics(m, st.q, st.qd, st.qdd, load=st.load, conventions="paper")
     # Table I reading of the seed paper's breakout state, as the doctest of inverse_dynamics
     assert [round(float(t)) for t in tau] == [-10519, -5347, -3790]

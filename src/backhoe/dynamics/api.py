@@ -12,13 +12,12 @@ gravity torque of "newton-euler" run compiled (:mod:`backhoe.dynamics.compiled`;
 
 from __future__ import annotations
 
-import importlib.util
 import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
-from backhoe.batching import check_machine, joint_batches
+from backhoe.batching import check_machine, compiled_loaded, joint_batches, lean_rows, use_fast
 from backhoe.dynamics import lagrange, paper
 from backhoe.dynamics.conventions import Conventions, get_conventions
 from backhoe.dynamics.newton_euler import rnea
@@ -45,10 +44,10 @@ __all__ = [
 
 METHODS = ("newton-euler", "lagrange-euler", "paper")
 _CHUNK = 8192
-_HAS_NUMBA = importlib.util.find_spec("numba") is not None
 _kernels = None  # backhoe.dynamics.compiled once imported (it imports numba: 0.8 s)
 _packed: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # machine -> its numbers
 _FLOAT = np.dtype(float)
+_NUMPY_CALL_S, _NUMPY_STATE_S = 3e-4, 5e-7  # s per call and per state on the numpy path
 
 
 def _compiled():
@@ -57,38 +56,19 @@ def _compiled():
         from backhoe.dynamics import compiled  # imports numba: only when the fast path runs
 
         _kernels = compiled
+        compiled_loaded()
     return _kernels
 
 
-# fast=None: the compiled kernels cost a numba import and a cache load (0.5-2 s in a fresh
-# process; a first compile on an empty cache ~10 s) that a one-shot call (a CLI command, a
-# test) never earns back. The numpy path runs until this process has spent about that long on
-# it, estimated per call; then, or once the kernels are loaded anyway, the compiled path runs.
-AUTO_SECONDS = 0.5  # s of numpy work before fast=None switches to the compiled kernels
-_NUMPY_CALL_S, _NUMPY_STATE_S = 3e-4, 5e-7  # s per call and per state on the numpy path
-_numpy_seconds = 0.0
-
-
 def _use_fast(fast, method: str, q=None) -> bool:
-    """Whether the compiled Newton-Euler kernels run (`fast`: None auto, True, False)."""
-    global _numpy_seconds
-    if fast is None:
-        if not (_HAS_NUMBA and method == "newton-euler"):
-            return False
-        if _kernels is not None:
-            return True
-        states = np.shape(q)[0] if np.ndim(q) == 2 else 1
-        _numpy_seconds += _NUMPY_CALL_S + _NUMPY_STATE_S * states
-        return _numpy_seconds > AUTO_SECONDS
-    if fast is False:
-        return False
-    if fast is not True:
-        raise InputError(f"`fast` must be True, False or None; got {short_repr(fast)}")
-    if not _HAS_NUMBA:
-        raise InputError("`fast=True` needs numba (pip install backhoe[fast]); it is not installed")
-    if method != "newton-euler":
-        raise InputError(f'`fast=True` computes method "newton-euler"; got method {method!r}')
-    return True
+    """Whether the compiled Newton-Euler kernels run (`fast`: None auto, True, False; the
+    switch of :func:`backhoe.batching.use_fast`)."""
+    ne = method == "newton-euler"
+    if use_fast(fast, q, _NUMPY_CALL_S, _NUMPY_STATE_S, ne):
+        if not ne:
+            raise InputError(f'`fast=True` computes method "newton-euler"; got method {method!r}')
+        return True
+    return False
 
 
 @dataclass(frozen=True)
@@ -127,28 +107,10 @@ def _one(kernel, P, q, *args) -> bool:
         return False
 
 
-def _lean_rows(machine, arrays) -> bool:
-    """Whether the arrays can go to the kernels as they are: float arrays of one shape (n,), or
-    C-contiguous of one shape (N, n), N >= 1 (the kernels then check finiteness and magnitude
-    themselves; anything else is validated in full)."""
-    first = arrays[0]
-    if type(first) is not np.ndarray:
-        return False
-    shape = first.shape
-    if len(shape) not in (1, 2) or shape[-1] != machine.n or shape[0] == 0:
-        return False
-    for a in arrays:
-        if type(a) is not np.ndarray or a.dtype is not _FLOAT or a.shape != shape:
-            return False
-        if len(shape) == 2 and not a.flags.c_contiguous:
-            return False
-    return True
-
-
 def _fast_call(machine, names, arrays, run):
     """run(*arrays, check) shaped as the public result: on the lean path with the kernel's own
     check, else after full validation (which raises on bad input) on (N, n) batches."""
-    if _lean_rows(machine, arrays):
+    if lean_rows(machine.n, arrays):
         out = run(*arrays, True)
         if out is not None:
             return out
@@ -429,7 +391,7 @@ def inverse_dynamics(
         Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
         path, to ~1e-12): None uses them when numba is installed, the method is
         "newton-euler" and the process has either loaded them already or spent about
-        ``AUTO_SECONDS`` on the numpy path (a loop of calls, or one huge batch), so a one-off
+        ``backhoe.batching.AUTO_SECONDS`` on the numpy path (a loop of calls, one huge batch), so a one-off
         call never pays their load; True requires them, False takes the numpy path.
 
     Returns
@@ -478,7 +440,7 @@ def mass_matrix(
         Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
         path, to ~1e-12): None uses them when numba is installed, the method is
         "newton-euler" and the process has either loaded them already or spent about
-        ``AUTO_SECONDS`` on the numpy path (a loop of calls, or one huge batch), so a one-off
+        ``backhoe.batching.AUTO_SECONDS`` on the numpy path (a loop of calls, one huge batch), so a one-off
         call never pays their load; True requires them, False takes the numpy path.
 
     Returns
@@ -568,7 +530,7 @@ def gravity_torque(
         Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
         path, to ~1e-12): None uses them when numba is installed, the method is
         "newton-euler" and the process has either loaded them already or spent about
-        ``AUTO_SECONDS`` on the numpy path (a loop of calls, or one huge batch), so a one-off
+        ``backhoe.batching.AUTO_SECONDS`` on the numpy path (a loop of calls, one huge batch), so a one-off
         call never pays their load; True requires them, False takes the numpy path.
 
     Returns
@@ -627,7 +589,7 @@ def forward_dynamics(
         Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
         path, to ~1e-12): None uses them when numba is installed, the method is
         "newton-euler" and the process has either loaded them already or spent about
-        ``AUTO_SECONDS`` on the numpy path (a loop of calls, or one huge batch), so a one-off
+        ``backhoe.batching.AUTO_SECONDS`` on the numpy path (a loop of calls, one huge batch), so a one-off
         call never pays their load; True requires them, False takes the numpy path.
 
     Returns

@@ -13,11 +13,21 @@ Flow is the supply flow into the growing chamber: count A_cap ds/dt when extendi
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
-from backhoe.batching import as_batch, broadcast_rows, joint_batches, same_length
+from backhoe.batching import (
+    as_batch,
+    broadcast_rows,
+    check_machine,
+    compiled_loaded,
+    joint_batches,
+    lean_rows,
+    same_length,
+    use_fast,
+)
 from backhoe.errors import InputError
 from backhoe.hydraulics.geometry import cylinder_kinematics, thetas_from_lengths
 
@@ -36,6 +46,42 @@ __all__ = [
 ]
 
 
+_kernels = None  # backhoe.hydraulics.compiled once imported (it imports numba)
+_packed: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # machine -> compiled.pack
+_NUMPY_CALL_S, _NUMPY_STATE_S = 1.5e-4, 1e-6  # s per call and per state on the numpy path
+
+
+def _compiled():
+    global _kernels
+    if _kernels is None:
+        from backhoe.hydraulics import compiled  # imports numba: only when the fast path runs
+
+        _kernels = compiled
+        compiled_loaded()
+    return _kernels
+
+
+def _fast(machine, q, jacobian: bool):
+    """The compiled lengths or ds/dq for q (n,) or (N, n), or None when the numpy path must
+    run (a pose where the four-bar cannot assemble: it raises there)."""
+    K = _compiled()
+    G = _packed.get(machine)
+    if G is None:
+        check_machine(machine)
+        machine.require_hydraulics()
+        G = _packed[machine] = K.pack(machine)
+    run = K.jacobians if jacobian else K.lengths
+    if lean_rows(machine.n, (q,)):
+        out = run(G, q.reshape(1, -1) if q.ndim == 1 else q, check=True)
+        if out is not None:
+            return out[0] if q.ndim == 1 else out
+    b, single, _ = joint_batches(machine, q=q)
+    out = run(G, b["q"])
+    if out is None:
+        return None
+    return out[0] if single else out
+
+
 def _kin(machine, q):
     machine.require_hydraulics()
     s, ds, dds = cylinder_kinematics(machine, q)
@@ -52,7 +98,7 @@ def _out(x, single):
     return x[0] if single else x
 
 
-def cylinder_lengths(machine, q) -> np.ndarray:
+def cylinder_lengths(machine, q, *, fast: bool | None = None) -> np.ndarray:
     """Pin-to-pin lengths of the (boom, arm, bucket) cylinders, shape (3,) or (N, 3) [m].
 
     Parameters
@@ -61,17 +107,26 @@ def cylinder_lengths(machine, q) -> np.ndarray:
         A machine with a ``[hydraulics]`` section (BackhoeError otherwise).
     q : array_like, shape (n,) or (N, n)
         Joint angles [rad].
+    fast : bool or None
+        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
+        path, to ~1e-12): None uses them once the process has loaded compiled kernels or spent
+        about ``backhoe.batching.AUTO_SECONDS`` on numpy paths; True requires them, False
+        takes the numpy path.
 
     Returns
     -------
     ndarray, shape (3,) or (N, 3)
         Lengths s [m].
     """
+    if use_fast(fast, q, _NUMPY_CALL_S, _NUMPY_STATE_S):
+        out = _fast(machine, q, False)
+        if out is not None:
+            return out
     b, single, _ = joint_batches(machine, q=q)
     return _out(_kin(machine, b["q"])[0], single)
 
 
-def cylinder_jacobian(machine, q) -> np.ndarray:
+def cylinder_jacobian(machine, q, *, fast: bool | None = None) -> np.ndarray:
     """ds/dq, shape (3, n) or (N, 3, n) [m/rad]: row c is cylinder c, column j joint j.
 
     The nonzero entries are the cylinders' effective moment arms (signed).
@@ -82,12 +137,21 @@ def cylinder_jacobian(machine, q) -> np.ndarray:
         A machine with a ``[hydraulics]`` section (BackhoeError otherwise).
     q : array_like, shape (n,) or (N, n)
         Joint angles [rad].
+    fast : bool or None
+        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
+        path, to ~1e-12): None uses them once the process has loaded compiled kernels or spent
+        about ``backhoe.batching.AUTO_SECONDS`` on numpy paths; True requires them, False
+        takes the numpy path.
 
     Returns
     -------
     ndarray, shape (3, n) or (N, 3, n)
         ds/dq [m/rad].
     """
+    if use_fast(fast, q, _NUMPY_CALL_S, _NUMPY_STATE_S):
+        out = _fast(machine, q, True)
+        if out is not None:
+            return out
     b, single, N = joint_batches(machine, q=q)
     _, ds, _ = _kin(machine, b["q"])
     k = machine.n - 3

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["cylinder_kinematics", "four_bar_joint", "thetas_from_lengths"]
+__all__ = ["cylinder_kinematics", "four_bar_joint", "thetas_from_lengths", "cylinder_constants"]
 
 
 def _perp(v):
@@ -163,3 +163,28 @@ def thetas_from_lengths(machine, j, s):
             side = np.sign(_cross(C - A, K - A))
             out.append(np.where(side == fb.assembly, th, np.nan))
     return np.stack(out, -1)
+
+
+def cylinder_constants(machine) -> np.ndarray:
+    """The constants of the cylinder kinematics packed for compiled code, shape (5, 4) [m; the
+    four-bar's assembly sign]: rows 0-1 the boom and arm cylinders' moving end in the child's
+    DH frame shifted by the child's a (as :func:`_moving_point`) and their fixed end; row 2 the
+    bucket pin shifted likewise, the assembly sign and the x of the bucket cylinder's end on
+    the arm; row 3 the side link's pivot A (x, y), the side and connecting link lengths; row 4
+    the y of the bucket cylinder's end on the arm (the layout of
+    :func:`backhoe.sim.kernel.arms.geometry`)."""
+    hyd = machine.hydraulics
+    k = machine.n - 3
+    geo = np.zeros((5, 4))
+    for j, (parent, child) in enumerate((("base", "boom"), ("boom", "arm"))):
+        cyl = hyd.cylinders[j]
+        ends = {cyl.cap_body: cyl.cap_point, cyl.rod_body: cyl.rod_point}
+        geo[j, :2] = _moving_point(ends[child], machine.a[k + j])
+        geo[j, 2:] = ends[parent]
+    fb = hyd.linkage
+    cyl = hyd.cylinders[2]
+    fixed = cyl.cap_point if cyl.cap_body == "arm" else cyl.rod_point
+    geo[2, :2] = _moving_point(fb.bucket_pin, machine.a[-1])
+    geo[2, 2], geo[2, 3], geo[4, 0] = fb.assembly, fixed[0], fixed[1]
+    geo[3] = [fb.side_pivot[0], fb.side_pivot[1], fb.side_length, fb.connecting_length]
+    return geo

@@ -6,9 +6,11 @@ frame [m].
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
-from backhoe.batching import as_batch
+from backhoe.batching import as_batch, check_machine, compiled_loaded, lean_rows, use_fast
 from backhoe.kinematics.chain import frames, jacobian_from_frames, planar_start
 from backhoe.model.machine import Machine
 
@@ -20,6 +22,49 @@ __all__ = [
     "bucket_angle",
     "digging_plane",
 ]
+
+_kernels = None  # backhoe.kinematics.compiled once imported (it imports numba)
+_packed: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # machine -> compiled.pack
+# the numpy path's cost [s] per call and per state (tip_position; the Jacobian ~1.5x)
+_NUMPY_CALL_S, _NUMPY_STATE_S = 4e-5, 3e-7
+
+
+def _compiled():
+    global _kernels
+    if _kernels is None:
+        from backhoe.kinematics import compiled  # imports numba: only when the fast path runs
+
+        _kernels = compiled
+        compiled_loaded()
+    return _kernels
+
+
+def _fast(machine, q, jacobian: bool):
+    """The compiled tip position (3,) / (N, 3) or Jacobian (6, n) / (N, 6, n) for q (n,) or
+    (N, n); the kernels check finiteness and magnitude, anything else (or a bad value) is
+    validated in full."""
+    K = _compiled()
+    P = _packed.get(machine) if type(machine) is Machine else None
+    if P is None:
+        check_machine(machine)
+        P = _packed[machine] = K.pack(machine)
+    one, many = (
+        (K.tip_jacobian_one, K.tip_jacobians) if jacobian else (K.tip_position_one, K.tip_positions)
+    )
+    if type(q) is np.ndarray and q.ndim == 1:
+        out = np.empty((6, P.shape[0]) if jacobian else 3)
+        try:
+            if one(P, q, out):
+                return out
+        except Exception:  # noqa: BLE001 - numba's typeof of odd input: validated below
+            pass
+    elif lean_rows(machine.n, (q,)):
+        out = many(P, q, check=True)
+        if out is not None:
+            return out
+    qb, single = as_batch("q", q, machine.n)
+    out = many(P, np.ascontiguousarray(qb))
+    return out[0] if single else out
 
 
 def frame_transforms(machine: Machine, q) -> np.ndarray:
@@ -42,7 +87,7 @@ def frame_transforms(machine: Machine, q) -> np.ndarray:
     return T[0] if single else T
 
 
-def tip_position(machine: Machine, q) -> np.ndarray:
+def tip_position(machine: Machine, q, *, fast: bool | None = None) -> np.ndarray:
     """Bucket tip position in the base frame, shape (3,) or (N, 3) [m].
 
     Parameters
@@ -51,12 +96,20 @@ def tip_position(machine: Machine, q) -> np.ndarray:
         The machine (:func:`backhoe.load_machine`).
     q : array_like, shape (n,) or (N, n)
         Joint angles [rad].
+    fast : bool or None
+        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
+        path, to ~1e-12): None uses them once the process has loaded compiled kernels or spent
+        about ``backhoe.batching.AUTO_SECONDS`` on numpy paths; True requires them, False
+        takes the numpy path.
 
     Returns
     -------
     ndarray, shape (3,) or (N, 3)
         The origin of the last DH frame [m], base frame.
     """
+    if use_fast(fast, q, _NUMPY_CALL_S, _NUMPY_STATE_S):
+        return _fast(machine, q, False)
+    check_machine(machine)
     qb, single = as_batch("q", q, machine.n)
     p = frames(machine, qb)[:, -1, :3, 3]
     return p[0] if single else p
@@ -83,7 +136,7 @@ def com_positions(machine: Machine, q) -> np.ndarray:
     return p[0] if single else p
 
 
-def tip_jacobian(machine: Machine, q) -> np.ndarray:
+def tip_jacobian(machine: Machine, q, *, fast: bool | None = None) -> np.ndarray:
     """Geometric Jacobian of the bucket tip in the base frame.
 
     Parameters
@@ -92,6 +145,11 @@ def tip_jacobian(machine: Machine, q) -> np.ndarray:
         The machine (:func:`backhoe.load_machine`).
     q : array_like, shape (n,) or (N, n)
         Joint angles [rad].
+    fast : bool or None
+        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
+        path, to ~1e-12): None uses them once the process has loaded compiled kernels or spent
+        about ``backhoe.batching.AUTO_SECONDS`` on numpy paths; True requires them, False
+        takes the numpy path.
 
     Returns
     -------
@@ -99,6 +157,9 @@ def tip_jacobian(machine: Machine, q) -> np.ndarray:
         Rows 0-2 map joint rates [rad/s] to tip linear velocity [m/s], rows 3-5 to the
         angular velocity of the bucket [rad/s], all in the base frame.
     """
+    if use_fast(fast, q, 1.5 * _NUMPY_CALL_S, 1.5 * _NUMPY_STATE_S):
+        return _fast(machine, q, True)
+    check_machine(machine)
     qb, single = as_batch("q", q, machine.n)
     J = jacobian_from_frames(frames(machine, qb))
     return J[0] if single else J
