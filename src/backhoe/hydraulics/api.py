@@ -30,6 +30,7 @@ from backhoe.batching import (
 )
 from backhoe.errors import InputError
 from backhoe.hydraulics.geometry import cylinder_kinematics, thetas_from_lengths
+from backhoe.model.machine import Machine
 
 __all__ = [
     "cylinder_lengths",
@@ -65,7 +66,7 @@ def _fast(machine, q, jacobian: bool):
     """The compiled lengths or ds/dq for q (n,) or (N, n), or None when the numpy path must
     run (a pose where the four-bar cannot assemble: it raises there)."""
     K = _compiled()
-    G = _packed.get(machine)
+    G = _packed.get(machine) if type(machine) is Machine else None
     if G is None:
         check_machine(machine)
         machine.require_hydraulics()
