@@ -2,6 +2,7 @@
 and the switch between the numpy path and the compiled kernels (``fast=``)."""
 
 import importlib.util
+import weakref
 
 import numpy as np
 
@@ -32,18 +33,18 @@ def compiled_loaded() -> None:
     _compiled_loaded = True
 
 
-def use_fast(fast, q, call_s: float, state_s: float, supported: bool = True) -> bool:
+def use_fast(fast, q, call_s: float, state_s: float, unsupported: str | None = None) -> bool:
     """Whether the compiled kernels run, for `fast` None (auto), True or False.
 
     `call_s` and `state_s` [s] estimate the numpy path's cost per call and per state of `q`
-    (n,) or (N, n); `supported` is False when the call's options have no compiled kernel (the
-    caller raises for fast=True then)."""
+    (n,) or (N, n); `unsupported` says why the call's options have no compiled kernel (then
+    fast=None takes the numpy path and fast=True raises it as an InputError)."""
     global _numpy_seconds
     if fast is None:
-        if not (HAS_NUMBA and supported):
-            return False
-        if _compiled_loaded:
+        if _compiled_loaded and HAS_NUMBA and unsupported is None:  # a loop's hot path first
             return True
+        if not HAS_NUMBA or unsupported is not None:
+            return False
         states = np.shape(q)[0] if np.ndim(q) == 2 else 1
         _numpy_seconds += call_s + state_s * states
         return _numpy_seconds > AUTO_SECONDS
@@ -53,6 +54,8 @@ def use_fast(fast, q, call_s: float, state_s: float, supported: bool = True) -> 
         raise InputError(f"`fast` must be True, False or None; got {short_repr(fast)}")
     if not HAS_NUMBA:
         raise InputError("`fast=True` needs numba (pip install backhoe[fast]); it is not installed")
+    if unsupported is not None:
+        raise InputError(unsupported)
     return True
 
 
@@ -155,3 +158,25 @@ def joint_batches(machine, **arrays):
     for k, v in out.items():
         out[k] = np.ascontiguousarray(broadcast_rows(v, N))
     return out, single, N
+
+
+class PerMachine:
+    """Values computed once per machine (machines are immutable), held weakly; the last
+    machine's value is returned first (a caller's loop skips the weak-dictionary lookup).
+    ``make(machine)`` runs after :func:`check_machine` on a machine's first call."""
+
+    def __init__(self, make):
+        self._make = make
+        self._last: tuple = (None, None)
+        self._values: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+    def __call__(self, machine):
+        last, value = self._last
+        if machine is last:
+            return value
+        value = self._values.get(machine) if type(machine) is Machine else None
+        if value is None:
+            check_machine(machine)
+            value = self._values[machine] = self._make(machine)
+        self._last = (machine, value)
+        return value

@@ -47,7 +47,8 @@ _CHUNK = 8192
 _kernels = None  # backhoe.dynamics.compiled once imported (it imports numba: 0.8 s)
 _packed: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # machine -> its numbers
 _FLOAT = np.dtype(float)
-_NUMPY_CALL_S, _NUMPY_STATE_S = 3e-4, 5e-7  # s per call and per state on the numpy path
+_CALL_S, _STATE_S = 3e-4, 5e-7  # s per call and per state on the numpy path (for use_fast)
+_NE = "newton-euler"  # the default method, the only one compiled
 
 
 def _compiled():
@@ -60,15 +61,10 @@ def _compiled():
     return _kernels
 
 
-def _use_fast(fast, method: str, q=None) -> bool:
-    """Whether the compiled Newton-Euler kernels run (`fast`: None auto, True, False; the
-    switch of :func:`backhoe.batching.use_fast`)."""
-    ne = method == "newton-euler"
-    if use_fast(fast, q, _NUMPY_CALL_S, _NUMPY_STATE_S, ne):
-        if not ne:
-            raise InputError(f'`fast=True` computes method "newton-euler"; got method {method!r}')
-        return True
-    return False
+def _why(method: str) -> str:
+    """Why `method` has no compiled kernel (the switch :func:`backhoe.batching.use_fast` then
+    takes the numpy path for fast=None and raises this for fast=True)."""
+    return f'`fast=True` computes method "newton-euler"; got method {method!r}'
 
 
 @dataclass(frozen=True)
@@ -83,28 +79,24 @@ class _Packed:
         return self.g if conv is None or conv.gravity_sign == 1.0 else conv.gravity_sign * self.g
 
 
+_last: tuple = (None, None)  # (machine, _Packed) of the last call: a caller's loop skips the lookup
+
+
 def _params(machine: Machine, what: str) -> _Packed:
     """The machine's packed numbers, cached per machine (machines are immutable); the checks
     that it is a Machine with mass properties (for `what`) on the first call."""
+    global _last
+    last, rec = _last
+    if machine is last:
+        return rec
     rec = _packed.get(machine) if type(machine) is Machine else None
     if rec is None:
         check_machine(machine)
         machine.require_mass_properties(what)
         rec = _Packed(_compiled().pack(machine), np.array(machine.gravity), machine.n)
         _packed[machine] = rec
+    _last = (machine, rec)
     return rec
-
-
-def _one(kernel, P, q, *args) -> bool:
-    """A one-state kernel on (P, q, arrays.., out): False when q is not a vector, the kernel
-    does not take the arrays (not float vectors: a TypeError, no compile; numba's message is
-    slow to build, hence the check of q first) or finds a bad value; the caller validates."""
-    if type(q) is not np.ndarray or q.ndim != 1:
-        return False
-    try:
-        return kernel(P, q, *args)
-    except Exception:  # noqa: BLE001 - numba's typeof of odd input (TypeError, ValueError, ..)
-        return False
 
 
 def _fast_call(machine, names, arrays, run):
@@ -142,13 +134,17 @@ def _fast_load(load, conv: Conventions, N: int | None):
 def _fast_dynamics(op, machine, what, q, qd, x, load, conv):
     """Compiled inverse (op "inverse", x = qdd) or forward (op "forward", x = tau) dynamics,
     shape (n,) or (N, n) as the inputs."""
-    K = _compiled()
+    K = _kernels or _compiled()
     rec = _params(machine, what)
-    P, g = rec.P, rec.gravity(conv)
-    if load is None:  # the hot path of a caller's own loop: one state
+    P = rec.P
+    g = rec.g if conv.gravity_sign == 1.0 else rec.gravity(conv)
+    if load is None and type(q) is np.ndarray and q.ndim == 1:  # a caller's own loop
         out = np.empty(rec.n)
-        if _one(K.inverse_one if op == "inverse" else K.forward_one, P, q, qd, x, g, out):
-            return out
+        try:
+            if (K.inverse_one if op == "inverse" else K.forward_one)(P, q, qd, x, g, out):
+                return out
+        except Exception:  # noqa: BLE001 - numba's typeof of odd input: validated below
+            pass
     kernel = K.inverse if op == "inverse" else K.forward
     extra = None
 
@@ -408,9 +404,10 @@ def inverse_dynamics(
     >>> [round(float(t)) for t in tau]
     [-10519, -5347, -3790]
     """
-    _check_method(method)
+    if method != "newton-euler":  # the default: a loop's hot path skips the check
+        _check_method(method)
     conv = get_conventions(conventions)
-    if _use_fast(fast, method, q):
+    if use_fast(fast, q, _CALL_S, _STATE_S, None if method == _NE else _why(method)):
         return _fast_dynamics("inverse", machine, "inverse dynamics", q, qd, qdd, load, conv)
     b, single, N = joint_batches(machine, q=q, qd=qd, qdd=qdd)
     machine.require_mass_properties("inverse dynamics")
@@ -448,13 +445,18 @@ def mass_matrix(
     ndarray, shape (n, n) or (N, n, n)
         M(q) [kg m^2] (rotational joints), symmetric positive definite.
     """
-    _check_method(method)
-    if _use_fast(fast, method, q):
-        rec, K = _params(machine, "mass matrix"), _compiled()
+    if method != "newton-euler":  # the default: a loop's hot path skips the check
+        _check_method(method)
+    if use_fast(fast, q, _CALL_S, _STATE_S, None if method == _NE else _why(method)):
+        rec, K = _params(machine, "mass matrix"), _kernels or _compiled()
         P = rec.P
-        M = np.empty((rec.n, rec.n))
-        if _one(K.mass_one, P, q, M):
-            return M
+        if type(q) is np.ndarray and q.ndim == 1:
+            M = np.empty((rec.n, rec.n))
+            try:
+                if K.mass_one(P, q, M):
+                    return M
+            except Exception:  # noqa: BLE001 - numba's typeof of odd input: validated below
+                pass
         return _fast_call(machine, ("q",), (q,), lambda q_, c: K.mass(P, q_, rec.g, check=c))
     b, single, N = joint_batches(machine, q=q)
     machine.require_mass_properties("mass matrix")
@@ -538,14 +540,20 @@ def gravity_torque(
     ndarray, shape (n,) or (N, n)
         G(q) [N m].
     """
-    _check_method(method)
+    if method != "newton-euler":  # the default: a loop's hot path skips the check
+        _check_method(method)
     conv = get_conventions(conventions)
-    if _use_fast(fast, method, q):
-        rec, K = _params(machine, "gravity torque"), _compiled()
-        P, g = rec.P, rec.gravity(conv)
-        G = np.empty(rec.n)
-        if _one(K.gravity_one, P, q, g, G):
-            return G
+    if use_fast(fast, q, _CALL_S, _STATE_S, None if method == _NE else _why(method)):
+        rec, K = _params(machine, "gravity torque"), _kernels or _compiled()
+        P = rec.P
+        g = rec.g if conv.gravity_sign == 1.0 else rec.gravity(conv)
+        if type(q) is np.ndarray and q.ndim == 1:
+            G = np.empty(rec.n)
+            try:
+                if K.gravity_one(P, q, g, G):
+                    return G
+            except Exception:  # noqa: BLE001 - numba's typeof of odd input: validated below
+                pass
         return _fast_call(
             machine, ("q",), (q,), lambda q_, c: K.inverse(P, q_, None, None, g, check=c)
         )
@@ -597,9 +605,10 @@ def forward_dynamics(
     ndarray, shape (n,) or (N, n)
         Joint accelerations [rad/s^2].
     """
-    _check_method(method)
+    if method != "newton-euler":  # the default: a loop's hot path skips the check
+        _check_method(method)
     conv = get_conventions(conventions)
-    if _use_fast(fast, method, q):
+    if use_fast(fast, q, _CALL_S, _STATE_S, None if method == _NE else _why(method)):
         return _fast_dynamics("forward", machine, "forward dynamics", q, qd, tau, load, conv)
     b, single, N = joint_batches(machine, q=q, qd=qd, tau=tau)
     machine.require_mass_properties("forward dynamics")

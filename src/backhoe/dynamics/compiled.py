@@ -342,6 +342,54 @@ def _one(op, P, q, qd, x, g, use_v, use_a, out):
     _state(op, P, q, qd, x, g, _NO_LOAD, -1, False, 0, use_v, use_a, out, S, R, o, W, Mo)
 
 
+@_jit
+def _rnea_one(P, q, qd, qdd, g, use_v, use_a, out):
+    """Inverse dynamics of one state into out (n,): the recursion's scratch only."""
+    n = P.shape[0]
+    S = np.empty((n, 9))
+    _rnea(P, q, qd, qdd, g, use_v, use_a, S)
+    for j in range(n):
+        out[j] = S[j, 0]
+
+
+@_jit
+def _static_gravity(P, q, g, out):
+    """G (n,) of one state from the links' weights: ``G_j = -g . (z_j x sum_l>=j m_l (p_l -
+    o_j))`` (p_l the centre of mass of link l, o_j and z_j the origin and axis of frame {j}),
+    the RNEA's torque at qd = qdd = 0 (virtual work), with suffix sums of m_l and m_l p_l."""
+    n = P.shape[0]
+    W = np.empty((n, 10))  # z_j, o_j, m_j p_j, m_j
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+    ox = oy = oz = 0.0
+    for j in range(n):
+        W[j, 0], W[j, 1], W[j, 2], W[j, 3], W[j, 4], W[j, 5] = r02, r12, r22, ox, oy, oz
+        a, d, ca, sa = P[j, 0], P[j, 1], P[j, 2], P[j, 3]
+        th = q[j] + P[j, 4]
+        c, s = np.cos(th), np.sin(th)
+        ac, as_, sca, ssa, cca, csa = a * c, a * s, s * ca, s * sa, c * ca, c * sa
+        ox, oy, oz = (ox + r00 * ac + r01 * as_ + r02 * d, oy + r10 * ac + r11 * as_ + r12 * d,
+                      oz + r20 * ac + r21 * as_ + r22 * d)  # fmt: skip
+        r00, r01, r02 = (r00 * c + r01 * s, -r00 * sca + r01 * cca + r02 * sa,
+                         r00 * ssa - r01 * csa + r02 * ca)  # fmt: skip
+        r10, r11, r12 = (r10 * c + r11 * s, -r10 * sca + r11 * cca + r12 * sa,
+                         r10 * ssa - r11 * csa + r12 * ca)  # fmt: skip
+        r20, r21, r22 = (r20 * c + r21 * s, -r20 * sca + r21 * cca + r22 * sa,
+                         r20 * ssa - r21 * csa + r22 * ca)  # fmt: skip
+        m, cx, cy, cz = P[j, 5], P[j, 6], P[j, 7], P[j, 8]
+        W[j, 6] = m * (ox + r00 * cx + r01 * cy + r02 * cz)
+        W[j, 7] = m * (oy + r10 * cx + r11 * cy + r12 * cz)
+        W[j, 8] = m * (oz + r20 * cx + r21 * cy + r22 * cz)
+        W[j, 9] = m
+    fm = mx = my = mz = 0.0
+    for j in range(n - 1, -1, -1):
+        fm += W[j, 9]
+        mx, my, mz = mx + W[j, 6], my + W[j, 7], mz + W[j, 8]
+        ex, ey, ez = mx - fm * W[j, 3], my - fm * W[j, 4], mz - fm * W[j, 5]
+        zx, zy, zz = W[j, 0], W[j, 1], W[j, 2]
+        out[j] = -(g[0] * (zy * ez - zz * ey) + g[1] * (zz * ex - zx * ez)
+                   + g[2] * (zx * ey - zy * ex))  # fmt: skip
+
+
 # explicit signatures: any float64 vector (read-only, strided) converts to `_V`; anything else
 # (a list, ints, a matrix) is a TypeError instead of a new compile, and the caller validates
 _V = numba.types.Array(numba.float64, 1, "A", readonly=True)
@@ -373,7 +421,7 @@ def inverse_one(P, q, qd, qdd, g, out):
         and _ok(qdd)
     ):
         return False
-    _one(0, P, q, qd, qdd, g, True, True, out)
+    _rnea_one(P, q, qd, qdd, g, True, True, out)
     return True
 
 
@@ -399,7 +447,7 @@ def gravity_one(P, q, g, out):
     """G (n,) [N m] at one state q (n,) into out; False when a value is bad."""
     if not (_fits(P, q) and _fits(P, out) and _ok(q)):
         return False
-    _one(0, P, q, q, q, g, False, False, out)
+    _static_gravity(P, q, g, out)
     return True
 
 

@@ -68,6 +68,8 @@ def get_conventions(conventions: str | Conventions) -> Conventions:
     -------
     Conventions
     """
+    if type(conventions) is str and conventions in CONVENTIONS:  # the common case first
+        return CONVENTIONS[conventions]
     if isinstance(conventions, Conventions):
         return conventions
     if conventions not in CONVENTIONS:

@@ -13,15 +13,14 @@ Flow is the supply flow into the growing chamber: count A_cap ds/dt when extendi
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
 from backhoe.batching import (
+    PerMachine,
     as_batch,
     broadcast_rows,
-    check_machine,
     compiled_loaded,
     joint_batches,
     lean_rows,
@@ -30,7 +29,6 @@ from backhoe.batching import (
 )
 from backhoe.errors import InputError
 from backhoe.hydraulics.geometry import cylinder_kinematics, thetas_from_lengths
-from backhoe.model.machine import Machine
 
 __all__ = [
     "cylinder_lengths",
@@ -48,7 +46,6 @@ __all__ = [
 
 
 _kernels = None  # backhoe.hydraulics.compiled once imported (it imports numba)
-_packed: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # machine -> compiled.pack
 _NUMPY_CALL_S, _NUMPY_STATE_S = 1.5e-4, 1e-6  # s per call and per state on the numpy path
 
 
@@ -62,15 +59,19 @@ def _compiled():
     return _kernels
 
 
+def _pack(machine):
+    machine.require_hydraulics()
+    return _compiled().pack(machine)
+
+
+_packed = PerMachine(_pack)  # machine -> compiled.pack(machine)
+
+
 def _fast(machine, q, jacobian: bool):
     """The compiled lengths or ds/dq for q (n,) or (N, n), or None when the numpy path must
     run (a pose where the four-bar cannot assemble: it raises there)."""
-    K = _compiled()
-    G = _packed.get(machine) if type(machine) is Machine else None
-    if G is None:
-        check_machine(machine)
-        machine.require_hydraulics()
-        G = _packed[machine] = K.pack(machine)
+    K = _kernels or _compiled()
+    G = _packed(machine)
     run = K.jacobians if jacobian else K.lengths
     if lean_rows(machine.n, (q,)):
         out = run(G, q.reshape(1, -1) if q.ndim == 1 else q, check=True)

@@ -6,11 +6,16 @@ frame [m].
 
 from __future__ import annotations
 
-import weakref
-
 import numpy as np
 
-from backhoe.batching import as_batch, check_machine, compiled_loaded, lean_rows, use_fast
+from backhoe.batching import (
+    PerMachine,
+    as_batch,
+    check_machine,
+    compiled_loaded,
+    lean_rows,
+    use_fast,
+)
 from backhoe.kinematics.chain import frames, jacobian_from_frames, planar_start
 from backhoe.model.machine import Machine
 
@@ -24,7 +29,7 @@ __all__ = [
 ]
 
 _kernels = None  # backhoe.kinematics.compiled once imported (it imports numba)
-_packed: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # machine -> compiled.pack
+_packed = PerMachine(lambda m: _compiled().pack(m))  # machine -> compiled.pack(machine)
 # the numpy path's cost [s] per call and per state (tip_position; the Jacobian ~1.5x)
 _NUMPY_CALL_S, _NUMPY_STATE_S = 4e-5, 3e-7
 
@@ -43,11 +48,8 @@ def _fast(machine, q, jacobian: bool):
     """The compiled tip position (3,) / (N, 3) or Jacobian (6, n) / (N, 6, n) for q (n,) or
     (N, n); the kernels check finiteness and magnitude, anything else (or a bad value) is
     validated in full."""
-    K = _compiled()
-    P = _packed.get(machine) if type(machine) is Machine else None
-    if P is None:
-        check_machine(machine)
-        P = _packed[machine] = K.pack(machine)
+    K = _kernels or _compiled()
+    P = _packed(machine)
     one, many = (
         (K.tip_jacobian_one, K.tip_jacobians) if jacobian else (K.tip_position_one, K.tip_positions)
     )
