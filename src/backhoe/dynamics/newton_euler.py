@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from backhoe.batching import PerMachine
+
 __all__ = ["rnea"]
 
 _CHUNK = 4096
@@ -23,39 +25,56 @@ def _z(x) -> bool:
     return isinstance(x, float) and x == 0.0
 
 
+# _mul, _add and _neg test for an exact zero (or one) inline: on one state they are most of
+# the work, and a call of _z each time would double it
 def _mul(a, b):
-    if _z(a) or _z(b):
-        return _ZERO
-    if isinstance(a, float) and a == 1.0:
-        return b
-    if isinstance(b, float) and b == 1.0:
-        return a
+    if isinstance(a, float):
+        if a == 0.0:
+            return _ZERO
+        if a == 1.0:
+            return _ZERO if isinstance(b, float) and b == 0.0 else b
+    if isinstance(b, float):
+        if b == 0.0:
+            return _ZERO
+        if b == 1.0:
+            return a
     return a * b
 
 
 def _add(*xs):
     out = _ZERO
     for x in xs:
-        if _z(x):
+        if isinstance(x, float) and x == 0.0:
             continue
-        out = x if _z(out) else out + x
+        out = x if isinstance(out, float) and out == 0.0 else out + x
     return out
 
 
 def _neg(a):
-    return _ZERO if _z(a) else -a
+    return _ZERO if isinstance(a, float) and a == 0.0 else -a
+
+
+def _sub(a, b):
+    """a - b with exact zeros skipped (the value of a + (-b): IEEE subtraction is exactly that)."""
+    if isinstance(b, float) and b == 0.0:
+        return a
+    if isinstance(a, float) and a == 0.0:
+        return -b
+    return a - b
 
 
 def _cross(a, b):
+    a0, a1, a2 = a
+    b0, b1, b2 = b
     return (
-        _add(_mul(a[1], b[2]), _neg(_mul(a[2], b[1]))),
-        _add(_mul(a[2], b[0]), _neg(_mul(a[0], b[2]))),
-        _add(_mul(a[0], b[1]), _neg(_mul(a[1], b[0]))),
+        _sub(_mul(a1, b2), _mul(a2, b1)),
+        _sub(_mul(a2, b0), _mul(a0, b2)),
+        _sub(_mul(a0, b1), _mul(a1, b0)),
     )
 
 
 def _vadd(*vs):
-    return tuple(_add(*(v[k] for v in vs)) for k in range(3))
+    return tuple(_add(*c) for c in zip(*vs, strict=True))
 
 
 def _scale(s, v):
@@ -95,12 +114,28 @@ class _Joint:
 
     def to_parent(self, c, s, v):
         """R_i v: from frame {i} to frame {i-1}."""
-        y = _add(_mul(self.ca, v[1]), _neg(_mul(self.sa, v[2])))
+        y = _sub(_mul(self.ca, v[1]), _mul(self.sa, v[2]))
         z = _add(_mul(self.sa, v[1]), _mul(self.ca, v[2]))
-        return (_add(_mul(c, v[0]), _neg(_mul(s, y))), _add(_mul(s, v[0]), _mul(c, y)), z)
+        return (_sub(_mul(c, v[0]), _mul(s, y)), _add(_mul(s, v[0]), _mul(c, y)), z)
 
     def inertia_times(self, w):
-        return tuple(_add(*(_mul(self.inertia[r][k], w[k]) for k in range(3))) for r in range(3))
+        w0, w1, w2 = w
+        return tuple(_add(_mul(r[0], w0), _mul(r[1], w1), _mul(r[2], w2)) for r in self.inertia)
+
+
+_joints = PerMachine(lambda m: [_Joint(m, i) for i in range(m.n)])  # machine -> its _Joints
+
+
+class _Row:
+    """One state (1, n) as the recursion reads it, ``q[:, i]`` -> the float q[0, i]: the same
+    operations on scalars (numpy's cos and sin, IEEE products and sums), without the cost of
+    numpy calls on arrays of one element."""
+
+    def __init__(self, row: np.ndarray):
+        self.items = row[0].tolist()
+
+    def __getitem__(self, key):
+        return self.items[key[1]]
 
 
 def _rnea_chunk(joints, q, qd, qdd, vd0):
@@ -162,9 +197,13 @@ def rnea(machine, q, qd=None, qdd=None, gravity=None) -> np.ndarray:
     ndarray, shape (N, n)
         Joint torques [N m] (forces for prismatic joints do not occur: all joints revolute).
     """
-    joints = [_Joint(machine, i) for i in range(machine.n)]
+    joints = _joints(machine)
     g = (0.0, 0.0, 0.0) if gravity is None else tuple(float(x) for x in gravity)
     N, n = q.shape
+    if N == 1:  # one state: the recursion on scalars
+        vd0 = tuple(_const(-x) for x in g)
+        rows = (None if x is None else _Row(x) for x in (q, qd, qdd))
+        return np.array([_rnea_chunk(joints, *rows, vd0)], dtype=float)
     out = np.zeros((N, n))
     for start in range(0, N, _CHUNK):
         sl = slice(start, start + _CHUNK)
