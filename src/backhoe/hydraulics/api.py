@@ -72,6 +72,13 @@ def _fast(machine, q, jacobian: bool):
     run (a pose where the four-bar cannot assemble: it raises there)."""
     K = _kernels or _compiled()
     G = _packed(machine)
+    if type(q) is np.ndarray and q.ndim == 1 and q.shape[0] == machine.n:
+        out = np.empty((3, machine.n) if jacobian else 3)
+        try:
+            if (K.jacobian_one if jacobian else K.lengths_one)(G, q, out):
+                return out
+        except Exception:  # noqa: BLE001 - numba's typeof of odd input: validated below
+            pass
     run = K.jacobians if jacobian else K.lengths
     if lean_rows(machine.n, (q,)):
         out = run(G, q.reshape(1, -1) if q.ndim == 1 else q, check=True)

@@ -21,7 +21,7 @@ from numba import prange
 
 from backhoe.hydraulics.geometry import cylinder_constants
 
-__all__ = ["pack", "lengths", "jacobians", "PARALLEL_MIN", "CHUNK"]
+__all__ = ["pack", "lengths", "jacobians", "lengths_one", "jacobian_one", "PARALLEL_MIN", "CHUNK"]
 
 #: from this many states on the batch runs on all cores (benchmarks/bench_kinematics_compiled.py)
 PARALLEL_MIN = 2048
@@ -124,6 +124,43 @@ def _parallel(G, q, S, J):
         if bad[c] >= 0:
             return bad[c]
     return -1
+
+
+# one state: explicit signatures (any float64 vector converts; anything else is a TypeError,
+# not a new compile, and the caller validates); few arguments (numba's dispatch ~0.1 us each)
+_V = numba.types.Array(numba.float64, 1, "A", readonly=True)
+_GT = numba.types.Array(numba.float64, 2, "C", readonly=True)
+
+
+def _jits(sig):
+    return numba.njit(sig, cache=True, error_model="numpy", nogil=True)
+
+
+@_jits(numba.boolean(_GT, _V, numba.float64[::1]))
+def lengths_one(G, q, out):
+    """Cylinder lengths (3,) [m] of one state q (n,), n = 3 or 4, into out; False when a value
+    is not finite or beyond 1e12 or the four-bar does not assemble (the caller then
+    validates and reports)."""
+    k = q.shape[0] - 3
+    if k < 0 or k > 1 or not _ok(q):
+        return False
+    out[0] = _two_body(G, 0, q[k] + G[4, 1])[0]
+    out[1] = _two_body(G, 1, q[k + 1] + G[4, 2])[0]
+    out[2] = _bucket(G, q[k + 2] + G[4, 3])[0]
+    return math.isfinite(out[2])
+
+
+@_jits(numba.boolean(_GT, _V, numba.float64[:, ::1]))
+def jacobian_one(G, q, out):
+    """ds/dq (3, n) [m/rad] of one state q (n,) into out; False as lengths_one."""
+    k = q.shape[0] - 3
+    if k < 0 or k > 1 or out.shape[1] != q.shape[0] or not _ok(q):
+        return False
+    out[:, :] = 0.0
+    out[0, k] = _two_body(G, 0, q[k] + G[4, 1])[1]
+    out[1, k + 1] = _two_body(G, 1, q[k + 1] + G[4, 2])[1]
+    out[2, k + 2] = _bucket(G, q[k + 2] + G[4, 3])[1]
+    return math.isfinite(out[2, k + 2])
 
 
 def _run(G, q, S, J, check):
