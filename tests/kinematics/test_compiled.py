@@ -11,6 +11,11 @@ on the validated one (lists, strided arrays).
 from __future__ import annotations
 
 import dataclasses
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +24,7 @@ import backhoe
 from backhoe import batching
 from backhoe.errors import BackhoeError, InputError
 
+SRC = str(Path(__file__).resolve().parents[2] / "src")
 RTOL = 1e-12  # issue 14: compiled == numpy to 1e-12 relative
 
 
@@ -141,3 +147,26 @@ def test_without_numba_the_numpy_path_gives_the_numbers(monkeypatch):
         np.testing.assert_array_equal(f(m, q), want[k])
         with pytest.raises(InputError, match="`fast=True` needs numba"):
             f(m, q, fast=True)
+
+
+SHARED = """
+import json, sys, backhoe, numpy as np
+m = backhoe.load_machine("mini-backhoe")
+q = np.zeros(3)
+KERNELS = ("backhoe.kinematics.compiled", "backhoe.hydraulics.compiled")
+backhoe.tip_position(m, q), backhoe.cylinder_jacobian(m, q)
+first = [k in sys.modules for k in KERNELS]
+backhoe.inverse_dynamics(m, q, q, q, fast=True)  # loads the dynamics kernels (and numba)
+backhoe.tip_position(m, q), backhoe.cylinder_jacobian(m, q)
+print(json.dumps(dict(first=first, after=[k in sys.modules for k in KERNELS])))
+"""
+
+
+def test_the_automatic_switch_is_shared_with_the_dynamics(requires_numba):
+    # a one-off call stays on numpy (no numba load); once any compiled kernels are loaded, the
+    # automatic choice (fast=None) takes the compiled path here too (backhoe.batching.use_fast)
+    env = dict(os.environ, PYTHONPATH=SRC)
+    out = subprocess.run([sys.executable, "-c", SHARED], env=env, capture_output=True, text=True,
+                         check=True)  # fmt: skip
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got == {"first": [False, False], "after": [True, True]}

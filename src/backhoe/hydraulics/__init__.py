@@ -1,7 +1,8 @@
 """Hydraulic actuation: cylinder and four-bar kinematics, forces, pressures, flows, ratings.
 
 * :mod:`.api`: cylinder space for poses and motions (lengths, ds/dq, rates, forces, pressures,
-  flows, power; joint angles and rates from cylinder lengths; stroke-limited joint ranges);
+  flows, power; joint angles and rates from cylinder lengths; stroke-limited joint ranges;
+  lengths and ds/dq also compiled, :mod:`.compiled`, with numba);
 * :mod:`.ratings`: ISO 6015 / SAE J1179 digging-force (tool-force) ratings;
 * :mod:`.pins`: every named pin of the front at any pose (pin tables, pin loads);
 * :mod:`.circuit`: component laws of the hydraulic circuit (orifice, spool areas, reliefs,

@@ -46,7 +46,7 @@ __all__ = [
 
 
 _kernels = None  # backhoe.hydraulics.compiled once imported (it imports numba)
-_NUMPY_CALL_S, _NUMPY_STATE_S = 1.5e-4, 1e-6  # s per call and per state on the numpy path
+_NUMPY_CALL_S, _NUMPY_STATE_S = 3e-4, 4e-7  # s per call and per state on the numpy path
 
 
 def _compiled():

@@ -1,5 +1,5 @@
-"""Kinematics: the DH chain (:mod:`.chain`), forward kinematics (:mod:`.forward`) and inverse
-kinematics (:mod:`.inverse`)."""
+"""Kinematics: the DH chain (:mod:`.chain`), forward kinematics (:mod:`.forward`; the tip and its
+Jacobian also compiled, :mod:`.compiled`, with numba) and inverse kinematics (:mod:`.inverse`)."""
 
 from backhoe.kinematics.chain import dh_transform
 from backhoe.kinematics.forward import (

@@ -30,8 +30,8 @@ __all__ = [
 
 _kernels = None  # backhoe.kinematics.compiled once imported (it imports numba)
 _packed = PerMachine(lambda m: _compiled().pack(m))  # machine -> compiled.pack(machine)
-# the numpy path's cost [s] per call and per state (tip_position; the Jacobian ~1.5x)
-_NUMPY_CALL_S, _NUMPY_STATE_S = 4e-5, 3e-7
+# the numpy path's cost [s] per call and per state, for use_fast (measured on this 2-core machine)
+_TIP_S, _JAC_S = (5e-5, 1e-6), (1e-4, 1.5e-6)
 
 
 def _compiled():
@@ -109,7 +109,7 @@ def tip_position(machine: Machine, q, *, fast: bool | None = None) -> np.ndarray
     ndarray, shape (3,) or (N, 3)
         The origin of the last DH frame [m], base frame.
     """
-    if use_fast(fast, q, _NUMPY_CALL_S, _NUMPY_STATE_S):
+    if use_fast(fast, q, *_TIP_S):
         return _fast(machine, q, False)
     check_machine(machine)
     qb, single = as_batch("q", q, machine.n)
@@ -159,7 +159,7 @@ def tip_jacobian(machine: Machine, q, *, fast: bool | None = None) -> np.ndarray
         Rows 0-2 map joint rates [rad/s] to tip linear velocity [m/s], rows 3-5 to the
         angular velocity of the bucket [rad/s], all in the base frame.
     """
-    if use_fast(fast, q, 1.5 * _NUMPY_CALL_S, 1.5 * _NUMPY_STATE_S):
+    if use_fast(fast, q, *_JAC_S):
         return _fast(machine, q, True)
     check_machine(machine)
     qb, single = as_batch("q", q, machine.n)
