@@ -16,6 +16,8 @@ from backhoe.errors import InputError, one_line, short_repr
 from backhoe.model.base import MAX_FORCE
 from backhoe.model.loads import ResistiveForce
 from backhoe.report.common import table as table_lines
+from backhoe.soil import MODELS as SOIL_MODELS
+from backhoe.soil.ground import DEFAULT_MODEL as DEFAULT_SOIL_MODEL
 
 __all__ = [
     "Parser",
@@ -27,7 +29,13 @@ __all__ = [
     "table",
     "out_dir",
     "progress",
+    "positive_seconds",
+    "add_soil_arguments",
+    "check_soil_arguments",
 ]
+
+#: the soil models a cycle digs with (the constant resistance takes its own force: `backhoe soil`)
+CYCLE_SOIL_MODELS = tuple(m for m in SOIL_MODELS if m != "constant")
 
 
 class Parser(argparse.ArgumentParser):
@@ -167,3 +175,33 @@ def pose(args, machine):
     if load is not None and args.load_form:
         load = ResistiveForce(load.force, load.digging_angle, load.split_angle, form=args.load_form)
     return q, qd, qdd, load, label
+
+
+def positive_seconds(flag: str, value: float) -> float:
+    """`value` [s] when it is a positive finite number, else the one-line error naming `flag`."""
+    if not (value > 0 and math.isfinite(value)):
+        raise InputError(f"`{flag}` must be a positive number of seconds; got {value}")
+    return value
+
+
+def add_soil_arguments(parser, soil_help: str) -> None:
+    """Add `--soil`, `--soil-model` and `--terrain`, the soil a cycle digs, to `parser`."""
+    parser.add_argument("--soil", help=soil_help)
+    parser.add_argument(
+        "--soil-model",
+        default=None,
+        choices=CYCLE_SOIL_MODELS,
+        help=f"with --soil (default {DEFAULT_SOIL_MODEL})",
+    )
+    parser.add_argument("--terrain", help="with --soil: 'flat:H' or 'profile:x0,y0,x1,y1,...' [m]")
+
+
+def check_soil_arguments(args, *, terrain_required: bool = False) -> None:
+    """The soil flags go together: `--terrain` (and `--soil-model`) only with `--soil`, and
+    `--soil` with `--terrain` where the run has no ground of its own (`terrain_required`)."""
+    if args.terrain and not args.soil:
+        raise InputError("`--terrain` goes with `--soil` (a soil preset or TOML file)")
+    if args.soil_model and not args.soil:
+        raise InputError("`--soil-model` goes with `--soil` (a soil preset or TOML file)")
+    if terrain_required and args.soil and not args.terrain:
+        raise InputError("`--soil` needs `--terrain` (e.g. 'flat:-0.6')")

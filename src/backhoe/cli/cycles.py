@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from backhoe import dynamics
-from backhoe.cli.common import dumps, out_dir, progress
+from backhoe.cli.common import (
+    add_soil_arguments,
+    check_soil_arguments,
+    dumps,
+    out_dir,
+    positive_seconds,
+    progress,
+)
 from backhoe.cycles import analysis as cycle_mod
 from backhoe.design import cycle_pin_loads, lift
 from backhoe.errors import InputError
@@ -19,12 +25,10 @@ from backhoe.report import pin_loads as pin_report
 
 def cmd_cycle(args) -> int:
     machine = load_machine(args.machine)
-    if not (args.dt > 0 and math.isfinite(args.dt)):
-        raise InputError(f"`--dt` must be a positive number of seconds; got {args.dt}")
+    positive_seconds("--dt", args.dt)
     if args.gif and not args.out:
         raise InputError("`--gif` writes into the report folder: give `--out DIR` with it")
-    if args.terrain and not args.soil:
-        raise InputError("`--terrain` goes with `--soil` (a soil preset or TOML file)")
+    check_soil_arguments(args)
     result = cycle_mod.analyze_cycle(
         machine,
         args.cycle,
@@ -97,14 +101,7 @@ def add_parsers(sub) -> None:
     cy.add_argument("--dt", type=float, default=0.01, help="sampling step [s] (default 0.01)")
     cy.add_argument("--method", default="newton-euler", choices=dynamics.METHODS)
     cy.add_argument("--conventions", default="physical", choices=sorted(dynamics.CONVENTIONS))
-    cy.add_argument("--soil", help="soil preset (e.g. loam) or TOML file: compute the soil force")
-    cy.add_argument(
-        "--soil-model",
-        default=None,
-        choices=["mckyes", "balovnev", "zelenin"],
-        help="with --soil (default mckyes)",
-    )
-    cy.add_argument("--terrain", help="with --soil: 'flat:H' or 'profile:x0,y0,x1,y1,...' [m]")
+    add_soil_arguments(cy, "soil preset (e.g. loam) or TOML file: compute the soil force")
     cy.add_argument("--out", help="folder for the CSV time series and the figures")
     cy.add_argument("--gif", action="store_true", help="with --out, also an animated GIF")
     cy.add_argument("--json", action="store_true", help="print the time series as one JSON object")

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import math
-
-from backhoe.cli.common import out_dir
+from backhoe.cli.common import add_soil_arguments, check_soil_arguments, out_dir, positive_seconds
 from backhoe.errors import InputError
 from backhoe.machines import load_machine
 from backhoe.report import design_report
@@ -12,10 +10,8 @@ from backhoe.report import design_report
 
 def cmd_report(args) -> int:
     machine = load_machine(args.machine)
-    if not (args.dt > 0 and math.isfinite(args.dt)):
-        raise InputError(f"`--dt` must be a positive number of seconds; got {args.dt}")
-    if args.terrain and not args.soil:
-        raise InputError("`--terrain` goes with `--soil` (a soil preset or TOML file)")
+    positive_seconds("--dt", args.dt)
+    check_soil_arguments(args)
     if args.soil and not args.cycle:
         raise InputError("`--soil` is the soil the cycles dig: give `--cycle` with it")
     if args.state is not None:
@@ -46,7 +42,5 @@ def add_parsers(sub) -> None:
     r.add_argument("--out", required=True, help="folder for report.html")
     r.add_argument("--state", help="draw the machine at this named state (default: mid-stroke)")
     r.add_argument("--dt", type=float, default=0.01, help="cycle sampling step [s] (default 0.01)")
-    r.add_argument("--soil", help="with --cycle: soil preset or TOML file the cycles dig")
-    r.add_argument("--soil-model", choices=["mckyes", "balovnev", "zelenin"], help="with --soil")
-    r.add_argument("--terrain", help="with --soil: 'flat:H' or 'profile:x0,y0,x1,y1,...' [m]")
+    add_soil_arguments(r, "with --cycle: soil preset or TOML file the cycles dig")
     r.set_defaults(func=cmd_report)

@@ -24,7 +24,13 @@ from pathlib import Path
 
 import numpy as np
 
-from backhoe.cli.common import floats, out_dir, progress
+from backhoe.cli.common import (
+    add_soil_arguments,
+    check_soil_arguments,
+    floats,
+    out_dir,
+    progress,
+)
 from backhoe.control import CONTROLLERS
 from backhoe.errors import InputError
 from backhoe.machines import load_machine
@@ -97,14 +103,7 @@ def add_parsers(sub) -> None:
         "--qd0", type=float, nargs="+", help="initial joint rates (rad/s; deg/s with --deg)"
     )
     s.add_argument("--deg", action="store_true", help="--q0/--qd0 are in degrees")
-    s.add_argument("--soil", help="soil preset (e.g. loam) or TOML file; needs --terrain")
-    s.add_argument(
-        "--soil-model",
-        default=None,
-        choices=["mckyes", "balovnev", "zelenin"],
-        help="with --soil (default mckyes)",
-    )
-    s.add_argument("--terrain", help="with --soil: 'flat:H' or 'profile:x0,y0,x1,y1,...' [m]")
+    add_soil_arguments(s, "soil preset (e.g. loam) or TOML file; needs --terrain")
     s.add_argument(
         "--integrator",
         default=None,
@@ -263,10 +262,7 @@ def _initial_state(args, machine):
         raise InputError(f"`--seed` must be >= 0; got {args.seed}")
     if args.noise < 0:
         raise InputError(f"`--noise` must be >= 0 (a standard deviation); got {args.noise}")
-    if args.terrain and not args.soil:
-        raise InputError("`--terrain` goes with `--soil` (a soil preset or TOML file)")
-    if args.soil and not args.terrain:
-        raise InputError("`--soil` needs `--terrain` (e.g. 'flat:-0.6')")
+    check_soil_arguments(args, terrain_required=True)
     scale = math.pi / 180 if args.deg else 1.0
     q0 = None if args.q0 is None else _vector("q0", args.q0, n, machine, scale)
     qd0 = None if args.qd0 is None else _vector("qd0", args.qd0, n, machine, scale)
