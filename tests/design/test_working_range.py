@@ -375,6 +375,11 @@ def test_range_command(capsys, tmp_path, with_carrier):
     code, out, _ = run_cli(capsys, "range", "--machine", str(path), "--out", str(tmp_path / "o"))
     assert code == 0 and "maximum digging reach" in out and "swing axis" in out
     assert f"{wr.dimensions['max_digging_reach'].value:.3f}" in out
+    # the table's points are in {k}; its last line says where the swing axis is, and reach A is
+    # the tip's x from there
+    x0 = float(re.search(r"swing axis is at x = (-?[\d.]+) m", out).group(1))
+    tip_x = wr.dimensions["max_digging_reach"].point[0]
+    assert tip_x - x0 == pytest.approx(wr.dimensions["max_digging_reach"].value, abs=1e-3)
     assert (tmp_path / "o" / "working-range.png").stat().st_size > 20_000
     csv = np.loadtxt(tmp_path / "o" / "working-range-outline.csv", delimiter=",", skiprows=1)
     np.testing.assert_allclose(csv[:, :2], wr.outline, atol=1e-12)

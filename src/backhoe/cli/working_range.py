@@ -24,6 +24,14 @@ def _rows(wr):
     return rows
 
 
+def _frame_line(wr) -> str:
+    line = "points in the plane frame {k}: origin at the boom foot, x forward, y up"
+    if wr.measured_from["reach"] == "swing axis":
+        x0, y0 = wr.origin
+        line += f"; the swing axis is at x = {x0:.3f} m, the ground at y = {y0:.3f} m"
+    return line
+
+
 def cmd_range(args) -> int:
     machine = load_machine(args.machine)
     wr = working_range(machine)
@@ -45,8 +53,10 @@ def cmd_range(args) -> int:
     print(f"Working range of '{machine.name}' ({out['standard']}) over the cylinders' strokes; "
           f"reaches from the {where['reach']}, heights from the {where['height']}:")  # fmt: skip
     joints = ", ".join(machine.joint_names)
-    header = ["", "dimension", "value [m]", f"pose ({joints}) [deg]", "point x, y [m]", "note"]
+    header = ["", "dimension", "value [m]", f"pose ({joints}) [deg]", "point x, y [m] {k}", "note"]
     print(table(header, _rows(wr)))
+    # the values are from the swing axis and the ground, the points in the boom-foot frame: say so
+    print(_frame_line(wr))
     for path in written:
         print(f"wrote {path}")
     return 0
