@@ -88,18 +88,18 @@ def kinematics_table(m, big, repeats):
             QP = rm.engine_q(m, Q)
             calls = max(1, 20_000 // N)
             ours(m, q, fast=True)
-            fast_t = rounds([lambda q=q: ours(m, q, fast=True)], calls, repeats)[0]
+            fast_t = rounds([lambda q=q, f=ours: f(m, q, fast=True)], calls, repeats)[0]
             rows["compiled"].append(fast_t / N * 1e9)
             Nn = min(N, 100_000)
             qn = q if N == 1 else Q[:Nn]
-            np_t = rounds([lambda qn=qn: ours(m, qn, fast=False)], max(1, 200 // Nn), 3)[0]
+            np_t = rounds([lambda qn=qn, f=ours: f(m, qn, fast=False)], max(1, 200 // Nn), 3)[0]
             rows["numpy"].append(np_t / Nn * 1e9)
             if theirs is not None:
                 L = min(N, 20_000)
 
-                def loop(QP=QP, L=L):
+                def loop(QP=QP, L=L, f=theirs):
                     for k in range(L):
-                        theirs(model, data, tip, QP[k])
+                        f(model, data, tip, QP[k])
 
                 rows["pin loop"].append(rounds([loop], max(1, calls // L), repeats)[0] / L * 1e9)
                 ref = np.array(
@@ -151,14 +151,15 @@ def threshold(m, repeats):
         Q = poses(m, N)
         o3, oJ = np.empty((N, 3)), np.empty((N, 6, m.n))
         S, J0 = np.empty((N, 3)), np.empty((0, 3, m.n))
-        fns = [
-            lambda: kin_kernels._tip_serial(P, Q, o3),
-            lambda: kin_kernels._tip_parallel(P, Q, o3),
-            lambda: kin_kernels._jacobian_serial(P, Q, oJ),
-            lambda: kin_kernels._jacobian_parallel(P, Q, oJ),
-            lambda: hyd_kernels._serial(G, Q, S, J0),
-            lambda: hyd_kernels._parallel(G, Q, S, J0),
+        calls = [
+            (kin_kernels._tip_serial, (P, Q, o3)),
+            (kin_kernels._tip_parallel, (P, Q, o3)),
+            (kin_kernels._jacobian_serial, (P, Q, oJ)),
+            (kin_kernels._jacobian_parallel, (P, Q, oJ)),
+            (hyd_kernels._serial, (G, Q, S, J0)),
+            (hyd_kernels._parallel, (G, Q, S, J0)),
         ]
+        fns = [lambda f=f, a=a: f(*a) for f, a in calls]
         for f in fns:
             f()
         t = rounds(fns, max(1, 20_000 // N), repeats)
