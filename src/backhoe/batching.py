@@ -162,7 +162,8 @@ def joint_batches(machine, **arrays):
 
 class PerMachine:
     """Values computed once per machine (machines are immutable), held weakly; the last
-    machine's value is returned first (a caller's loop skips the weak-dictionary lookup).
+    machine and its value are also held strongly and returned first (a caller's loop skips the
+    weak-dictionary lookup).
     ``make(machine)`` runs after :func:`check_machine` on a machine's first call."""
 
     def __init__(self, make):
