@@ -5,6 +5,17 @@ against Pinocchio and the Lagrange-Euler closed forms in tests/dynamics and test
 case runs each kernel family the dispatcher picks by batch size: the one-state entries, the
 generic serial and parallel kernels and the straight-line code of the machine's structure
 (serial and parallel; the size thresholds are lowered so the batches stay small).
+
+"Relative" is per state: the largest |difference| among a state's outputs (its n torques, or
+the n x n entries of its matrix) over the largest |value| among them, so a component near zero
+is held to the scale of its state's other terms.
+
+The Coriolis matrix has no Newton-Euler numpy path; its reference is the definition that
+"lagrange-euler" implements (C_ij = sum_k Gamma_ijk qd_k with Gamma symmetric in j, k and
+C(q, qd) qd the velocity torque), computed on the numpy Newton-Euler path by polarisation:
+C(q, qd) e_j = (h(qd + e_j) - h(qd - e_j)) / 4 with h(v) = rnea(q, v, 0, g=0); for mini-backhoe
+it is also checked against the "lagrange-euler" numbers themselves (the SymPy terms of the
+swing and twisted machines take minutes to derive).
 """
 
 from __future__ import annotations
@@ -21,7 +32,7 @@ import pytest
 from reference_models import random_machine, random_states
 
 import backhoe
-from backhoe.dynamics import api
+from backhoe.dynamics import api, newton_euler
 from backhoe.errors import BackhoeError, InputError
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
@@ -82,26 +93,54 @@ def _call(fn, m, rows, rng, fast):
         "mass": lambda: backhoe.mass_matrix(m, q, fast=fast),
         "gravity": lambda: backhoe.gravity_torque(m, q, fast=fast),
         "gravity-paper": lambda: backhoe.gravity_torque(m, q, conventions="paper", fast=fast),
+        "coriolis": lambda: (
+            backhoe.coriolis_matrix(m, q, qd, fast=True) if fast else _christoffel(m, q, qd)
+        ),
     }[fn]()
 
 
-def _close(got, want):
-    scale = np.max(np.abs(want))
+def _christoffel(m, q, qd):
+    """C(q, qd) by polarisation of the numpy Newton-Euler velocity torque (module docstring)."""
+    Q, V = np.atleast_2d(q), np.atleast_2d(qd)
+    cols = []
+    for j in range(m.n):
+        e = np.zeros(m.n)
+        e[j] = 1.0
+        h = [newton_euler.rnea(m, Q, V + s * e, None, None) for s in (1.0, -1.0)]
+        cols.append((h[0] - h[1]) / 4)
+    C = np.stack(cols, axis=-1)
+    return C if np.ndim(q) == 2 else C[0]
+
+
+def _close(got, want, single: bool):
+    """Per state (module docstring): max |got - want| <= RTOL * max |want| over its outputs;
+    `single`: the result is one state's (no batch axis)."""
     assert got.shape == want.shape
-    assert np.max(np.abs(got - want)) <= RTOL * scale, np.max(np.abs(got - want)) / scale
+    rows = want.reshape(1 if single else want.shape[0], -1)
+    err = np.abs(got.reshape(rows.shape) - rows).max(axis=1)
+    scale = np.abs(rows).max(axis=1)
+    assert np.all(err <= RTOL * scale), np.max(err / scale)
 
 
 FUNCTIONS = ["inverse", "inverse-paper", "inverse-load", "inverse-tip-force", "forward",
-             "forward-load", "mass", "gravity", "gravity-paper"]  # fmt: skip
+             "forward-load", "mass", "gravity", "gravity-paper", "coriolis"]  # fmt: skip
 
 
 def _cases():
     """Every function x machine x shape, except that the straight-line code, compiled per machine
     structure and kind (CI's fresh cache compiles each), runs every kind for mini-backhoe, and
-    inverse dynamics for the others; in parallel, mini-backhoe's inverse dynamics."""
+    inverse dynamics for the others; in parallel, mini-backhoe's inverse dynamics. The Coriolis
+    matrix runs the straight-line code at every size: serial for every machine, in parallel for
+    mini-backhoe."""
     for fn in FUNCTIONS:
         for name in MACHINES:
             for shape in SHAPES:
+                if fn == "coriolis":
+                    if shape in ("single", "one-row", "generic-serial") or (
+                        shape == "generic-parallel" and name == "mini-backhoe"
+                    ):
+                        yield fn, name, shape
+                    continue
                 if shape == "structured-parallel" and (name != "mini-backhoe" or fn != "inverse"):
                     continue
                 if shape == "structured-serial" and name != "mini-backhoe" and fn != "inverse":
@@ -119,11 +158,57 @@ def test_compiled_equals_numpy(fn, name, shape, requires_numba, monkeypatch):
     m = machine(name)
     got = _call(fn, m, rows, np.random.default_rng(3), True)
     want = _call(fn, m, rows, np.random.default_rng(3), False)
-    _close(got, want)
+    _close(got, want, rows is None)
 
 
+def test_the_coriolis_reference_is_the_lagrange_euler_definition():
+    m = machine("mini-backhoe")
+    q, qd, _ = random_states(np.random.default_rng(5), 3, 20)
+    want = backhoe.coriolis_matrix(m, q, qd, fast=False)
+    _close(_christoffel(m, q, qd), want, False)
+
+
+def test_coriolis_fast_none_compiles_only_large_batches(requires_numba, monkeypatch):
+    from backhoe.dynamics import compiled
+
+    calls = []
+    monkeypatch.setattr(compiled, "STRUCTURED_MIN", 50)
+    monkeypatch.setattr(api, "_kernels", compiled)  # as after any compiled call
+    real = compiled.coriolis
+    monkeypatch.setattr(compiled, "coriolis", lambda *a, **k: calls.append(1) or real(*a, **k))
+    m = machine("mini-backhoe")
+    for rows in (49, 50):
+        q, qd, _ = random_states(np.random.default_rng(rows), 3, rows)
+        got = backhoe.coriolis_matrix(m, q, qd)
+        _close(got, backhoe.coriolis_matrix(m, q, qd, fast=False), False)
+    assert calls == [1]  # only the 50-row batch
+    with pytest.raises(InputError, match='computes method "lagrange-euler"'):
+        backhoe.coriolis_matrix(m, q, qd, method="paper", fast=True)
+
+
+def test_large_angles_keep_the_numbers(requires_numba, monkeypatch):
+    # the kernels' own sin/cos: reduction by multiples of pi/2 up to |q| = 1e5, libm beyond;
+    # angles near those multiples and far out hold the numpy path's numbers too
+    from backhoe.dynamics import compiled
+
+    monkeypatch.setattr(compiled, "STRUCTURED_MIN", 1)
+    m = machine("mini-backhoe")
+    k = np.array([0.0, 1.0, 7.0, 4e3, 6e4, 6.3e4, 1e6, 3e8])[:, None]
+    q = np.pi / 2 * k + np.array([1e-9, -3e-12, 0.3])
+    q, qd, qdd = q, np.full_like(q, 0.7), np.full_like(q, -1.3)
+    for fn in (backhoe.inverse_dynamics, backhoe.forward_dynamics):
+        _close(fn(m, q, qd, qdd, fast=True), fn(m, q, qd, qdd, fast=False), False)
+    _close(backhoe.mass_matrix(m, q, fast=True), backhoe.mass_matrix(m, q, fast=False), False)
+    _close(backhoe.coriolis_matrix(m, q, qd, fast=True), _christoffel(m, q, qd), False)
+
+
+@pytest.mark.parametrize("struct", [100_000, 1])
 @pytest.mark.parametrize("fast", [None, True])
-def test_the_lean_path_still_validates(fast, requires_numba):
+def test_the_lean_path_still_validates(fast, struct, requires_numba, monkeypatch):
+    from backhoe.dynamics import compiled
+
+    # struct 1: every batch on the straight-line code, which checks its inputs as it reads them
+    monkeypatch.setattr(compiled, "STRUCTURED_MIN", struct)
     m = machine("mini-backhoe")
     q = np.zeros(3)
     for bad, what in ((np.array([0.0, np.nan, 0.0]), "finite"), (np.array([0, 0, 2e12]), "within")):
@@ -133,6 +218,8 @@ def test_the_lean_path_still_validates(fast, requires_numba):
             backhoe.mass_matrix(m, bad.astype(float), fast=fast)
         with pytest.raises(InputError, match=f"`tau` must be {what}"):
             backhoe.forward_dynamics(m, q, q, np.stack([bad, bad]).astype(float), fast=fast)
+        with pytest.raises(InputError, match=f"`qd` must be {what}"):
+            backhoe.coriolis_matrix(m, np.stack([q, q]), np.stack([q, bad]), fast=True)
     with pytest.raises(InputError, match=r"`q` must have shape \(3,\)"):
         backhoe.gravity_torque(m, np.zeros(4), fast=fast)
     with pytest.raises(InputError, match="`machine` must be a backhoe Machine"):

@@ -7,7 +7,8 @@ read: ``"physical"`` (default) or ``"paper"`` (see :mod:`backhoe.dynamics.conven
 
 Every function takes single states, shape (n,), or batches, shape (N, n), and returns the
 same leading shape. With numba installed, inverse and forward dynamics, the mass matrix and the
-gravity torque of "newton-euler" run compiled (:mod:`backhoe.dynamics.compiled`; ``fast=``). Angles are DH joint variables q [rad] (DH theta = q + theta_offset).
+gravity torque of "newton-euler" and the Coriolis matrix of "lagrange-euler" run compiled
+(:mod:`backhoe.dynamics.compiled`; ``fast=``). Angles are DH joint variables q [rad] (DH theta = q + theta_offset).
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ _HAS_NUMBA = importlib.util.find_spec("numba") is not None
 _kernels = None  # backhoe.dynamics.compiled once imported (it imports numba: 0.8 s)
 _packed: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # machine -> its numbers
 _FLOAT = np.dtype(float)
+_STRUCTURED_MIN = 100_000  # compiled.STRUCTURED_MIN, without importing numba to read it
 
 
 def _compiled():
@@ -512,7 +514,9 @@ def mass_matrix(
     return M[0] if single else M
 
 
-def coriolis_matrix(machine: Machine, q, qd, *, method: str = "lagrange-euler") -> np.ndarray:
+def coriolis_matrix(
+    machine: Machine, q, qd, *, method: str = "lagrange-euler", fast: bool | None = None
+) -> np.ndarray:
     """Coriolis/centripetal matrix C(q, qd) (the paper's H) from the Christoffel symbols of M,
     shape (n, n) or (N, n, n) [kg m^2 / s]; C qd is the velocity torque and dM/dt - 2C is
     skew-symmetric.
@@ -527,6 +531,11 @@ def coriolis_matrix(machine: Machine, q, qd, *, method: str = "lagrange-euler") 
         Joint rates [rad/s]; a single row broadcasts against a batch.
     method : {"lagrange-euler", "paper"}
         Newton-Euler yields C qd, not the matrix, so it is not offered here.
+    fast : bool or None
+        Compiled kernel (numba): the same Christoffel symbols, from the derivatives of M's
+        traced Newton-Euler columns, compiled once per machine structure (same numbers as
+        "lagrange-euler" to ~1e-12, without SymPy). None uses it as ``inverse_dynamics`` does
+        and only for batches of ``compiled.STRUCTURED_MIN`` states or more; True requires it.
 
     Returns
     -------
@@ -534,6 +543,12 @@ def coriolis_matrix(machine: Machine, q, qd, *, method: str = "lagrange-euler") 
         C(q, qd) [kg m^2/s].
     """
     _check_method(method, ("lagrange-euler", "paper"))
+    if _use_fast_coriolis(fast, method, q):
+        rec, K = _params(machine, "coriolis matrix"), _compiled()
+        P = rec.P
+        return _fast_call(
+            machine, ("q", "qd"), (q, qd), lambda q_, qd_, c: K.coriolis(P, q_, qd_, rec.g, check=c)
+        )
     b, single, N = joint_batches(machine, q=q, qd=qd)
     machine.require_mass_properties("coriolis matrix")
     th = _theta(machine, b["q"])
@@ -542,6 +557,17 @@ def coriolis_matrix(machine: Machine, q, qd, *, method: str = "lagrange-euler") 
     else:
         C = paper.printed_H(paper.paper_parameters(machine), th, b["qd"])
     return C[0] if single else C
+
+
+def _use_fast_coriolis(fast, method: str, q) -> bool:
+    """_use_fast for the Christoffel kernel (method "lagrange-euler"); fast=None only for
+    batches of STRUCTURED_MIN states or more, where its compile per structure pays."""
+    if fast is True and method != "lagrange-euler":
+        raise InputError(f'`fast=True` computes method "lagrange-euler"; got method {method!r}')
+    least = _STRUCTURED_MIN if _kernels is None else _kernels.STRUCTURED_MIN
+    if fast is None and (np.ndim(q) != 2 or np.shape(q)[0] < least):
+        return False
+    return _use_fast(fast, "newton-euler" if method == "lagrange-euler" else method, q)
 
 
 def gravity_torque(

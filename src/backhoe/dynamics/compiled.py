@@ -31,6 +31,7 @@ __all__ = [
     "forward_one",
     "gravity_one",
     "mass_one",
+    "coriolis",
     "PARALLEL_MIN",
     "CHUNK",
 ]
@@ -460,10 +461,12 @@ def structured(P, g):
     return mod
 
 
-def _straight(kind, P, q, g, out, *arrays):
+def _straight(kind, P, q, g, out, *arrays) -> bool:
+    """The structure's straight-line code on all rows; False when an input row is not finite
+    or beyond 1e12 (checked in the same pass)."""
     mod = structured(P, g)
     run = getattr(mod, f"{kind}_parallel" if q.shape[0] >= PARALLEL_MIN else f"{kind}_serial")
-    run(P, q, *arrays, g, out)
+    return run(P, q, *arrays, g, out) == 0
 
 
 def _run(op, P, q, qd, x, g, F, plane, k, use_v, use_a, out, check):
@@ -472,24 +475,33 @@ def _run(op, P, q, qd, x, g, F, plane, k, use_v, use_a, out, check):
         return _run(
             op, P, q[None], qd[None], x[None], g, F, plane, k, use_v, use_a, out[None], check
         )
+    if q.shape[0] >= STRUCTURED_MIN and (op == 1 or use_v == use_a):
+        return _run_straight(op, P, q, qd, x, g, F, plane, k, use_v, out, check)
     if check and not _all_ok(q, qd, x):
         return False
-    if q.shape[0] >= STRUCTURED_MIN and (op == 1 or use_v == use_a):
-        if F.shape[0] > 0:  # the load's torque -J^T F by the generic kernel
-            lt = np.zeros(q.shape)
-            _load_parallel(P, q, F, plane, k, lt)
-        if op == 0 and use_v:
-            _straight("inverse", P, q, g, out, qd, x)
-        elif op == 0:
-            _straight("gravity", P, q, g, out)
-        else:
-            _straight("forward", P, q, g, out, qd, x - lt if F.shape[0] > 0 else x)
-        if op == 0 and F.shape[0] > 0:
-            out += lt
-        return True
     run = _parallel if q.shape[0] >= PARALLEL_MIN else _serial
     run(op, P, q, qd, x, g, F, plane, k, use_v, use_a, out)
     return True
+
+
+def _run_straight(op, P, q, qd, x, g, F, plane, k, use_v, out, check) -> bool:
+    """Large batches: the straight-line kernels check their own inputs as they read them (no
+    separate pass); the tip load's torque -J^T F comes from the generic kernel."""
+    loaded = F.shape[0] > 0
+    if loaded:
+        if check and not _ok(q):
+            return False
+        lt = np.zeros(q.shape)
+        _load_parallel(P, q, F, plane, k, lt)
+    if op == 0 and use_v:
+        ok = _straight("inverse", P, q, g, out, qd, x)
+    elif op == 0:
+        ok = _straight("gravity", P, q, g, out)
+    else:
+        ok = _straight("forward", P, q, g, out, qd, x - lt if loaded else x)
+    if op == 0 and loaded:
+        out += lt
+    return ok or not check
 
 
 def inverse(P, q, qd, qdd, g, F=None, plane=False, k=0, *, check=False):
@@ -517,10 +529,23 @@ def mass(P, q, g, *, check=False):
     out = np.empty(q.shape + (n,))
     if check and q.ndim == 1:
         return out if _mass_checked_one(P, q, out) else None
-    if check and not _ok(q):
-        return None
-    if q.shape[0] >= STRUCTURED_MIN:
-        _straight("mass", P, q, g, out)  # g only picks the module of the machine's structure
+    if q.shape[0] >= STRUCTURED_MIN:  # g only picks the module of the machine's structure
+        if not _straight("mass", P, q, g, out) and check:
+            return None
     else:
+        if check and not _ok(q):
+            return None
         (_mass_parallel if q.shape[0] >= PARALLEL_MIN else _mass_serial)(P, q, out)
     return out
+
+
+def coriolis(P, q, qd, g, *, check=False):
+    """C(q, qd), shape (N, n, n) [kg m^2/s] for q, qd (N, n): the Christoffel form of
+    lagrange.py by the structure's straight-line code at every batch size (g only picks the
+    module); with `check` None when a value is bad, as inverse()."""
+    if q.ndim == 1:
+        out = coriolis(P, q[None], qd[None], g, check=check)
+        return None if out is None else out[0]
+    out = np.empty(q.shape + (q.shape[1],))
+    ok = _straight("coriolis", P, q, g, out, qd)
+    return out if ok or not check else None

@@ -55,6 +55,8 @@ class _Sym:
         self.tape, self.name = tape, name
 
     def _bin(self, sym: str, a, b, commutes: bool):
+        if isinstance(a, _Dual) or isinstance(b, _Dual):
+            return NotImplemented  # the _Dual's reflected operation
         x, y = _name(a), _name(b)
         if commutes and y < x:
             x, y = y, x  # a * b == b * a exactly in IEEE arithmetic, so share either order
@@ -84,11 +86,56 @@ class _Sym:
     def __bool__(self):
         return True
 
-    def cos(self):  # np.cos on an object calls this
-        return self.tape.op(f"cos({self.name})")
+    def cos(self):  # np.cos on an object calls this; sin and cos share one reduction
+        return self.tape.op(f"{self.tape.op(f'sincos({self.name})').name}[1]")
 
     def sin(self):
-        return self.tape.op(f"sin({self.name})")
+        return self.tape.op(f"{self.tape.op(f'sincos({self.name})').name}[0]")
+
+
+def _parts(x, k: int):
+    return (x.v, x.d) if isinstance(x, _Dual) else (x, (ne._ZERO,) * k)
+
+
+class _Dual:
+    """A value of the recursion with its derivatives along k directions (forward-mode
+    differentiation of the traced code; each part a _Sym or a float)."""
+
+    def __init__(self, v, d: tuple):
+        self.v, self.d = v, d
+
+    def __add__(self, o):
+        (a, da), (b, db) = _parts(self, len(self.d)), _parts(o, len(self.d))
+        return _Dual(ne._add(a, b), tuple(ne._add(x, y) for x, y in zip(da, db, strict=True)))
+
+    __radd__ = __add__
+
+    def __neg__(self):
+        return _Dual(ne._neg(self.v), tuple(ne._neg(x) for x in self.d))
+
+    def __sub__(self, o):
+        return self + (-o if isinstance(o, _Dual) else ne._neg(o))
+
+    def __rsub__(self, o):
+        return (-self) + o
+
+    def __mul__(self, o):
+        (a, da), (b, db) = _parts(self, len(self.d)), _parts(o, len(self.d))
+        d = tuple(ne._add(ne._mul(x, b), ne._mul(a, y)) for x, y in zip(da, db, strict=True))
+        return _Dual(ne._mul(a, b), d)
+
+    __rmul__ = __mul__
+
+    def __bool__(self):
+        return True
+
+    def cos(self):
+        s = self.v.sin()
+        return _Dual(self.v.cos(), tuple(ne._neg(ne._mul(s, x)) for x in self.d))
+
+    def sin(self):
+        c = self.v.cos()
+        return _Dual(self.v.sin(), tuple(ne._mul(c, x) for x in self.d))
 
 
 class _Columns:
@@ -118,10 +165,14 @@ class _SymJoint(ne._Joint):
         self.offset = p(_OFF)
 
 
-def _trace(tape, joints, n, qd: bool, qdd: bool | None, gravity, unit: int | None = None):
+def _trace(tape, joints, n, qd: bool, qdd: bool | None, gravity, unit=None, dual=False):
     """tau of the recursion with symbols q{j}, v{j} (if qd), a{j} (if qdd) or a unit
-    acceleration of joint `unit` (a column of M), and gravity's nonzero components."""
-    q = _Columns([_Sym(tape, f"q{j}") for j in range(n)])
+    acceleration of joint `unit` (a column of M), and gravity's nonzero components; with
+    `dual`, each tau carries its derivatives along q0..q{n-1} (_Dual)."""
+    q = [_Sym(tape, f"q{j}") for j in range(n)]
+    if dual:
+        q = [_Dual(x, tuple(1.0 if k == j else 0.0 for k in range(n))) for j, x in enumerate(q)]
+    q = _Columns(q)
     v = _Columns([_Sym(tape, f"v{j}") for j in range(n)]) if qd else None
     if unit is not None:
         a = _Columns([1.0 if j == unit else 0.0 for j in range(n)])
@@ -129,6 +180,27 @@ def _trace(tape, joints, n, qd: bool, qdd: bool | None, gravity, unit: int | Non
         a = _Columns([_Sym(tape, f"a{j}") for j in range(n)]) if qdd else None
     vd0 = tuple(_Sym(tape, f"mg{k}") if gravity and gravity[k] else 0.0 for k in range(3))
     return ne._rnea_chunk(joints, q, v, a, vd0)
+
+
+def _coriolis(tape, joints, n) -> list[str]:
+    """Output lines of C(q, qd) from the Christoffel symbols of the first kind of M (the
+    definition of lagrange.py, eq. (12)): C_ij = sum_k (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i)
+    qd_k / 2, with M's columns traced as unit accelerations and differentiated forward."""
+    cols = [_trace(tape, joints, n, False, None, None, unit=j, dual=True) for j in range(n)]
+    d = [[_parts(cols[j][i], n)[1] for j in range(n)] for i in range(n)]  # d[i][j][k]: raw M
+    # dM[k][i][j] = d(M_ij)/dq_k of the symmetrised M (as the kinds "mass" and "forward")
+    dM = [[[ne._mul(0.5, ne._add(d[i][j][k], d[j][i][k])) for j in range(n)] for i in range(n)]
+          for k in range(n)]  # fmt: skip
+    v = [_Sym(tape, f"v{k}") for k in range(n)]
+    outs = []
+    for i in range(n):
+        for j in range(n):
+            terms = [
+                ne._mul(ne._mul(0.5, ne._add(dM[k][i][j], dM[j][i][k], ne._neg(dM[i][j][k]))), v[k])
+                for k in range(n)
+            ]
+            outs.append(f"out[r, {i}, {j}] = {_name(ne._add(*terms))}")
+    return outs
 
 
 def _body(structure_, kind: str) -> tuple[list[str], list[str]]:
@@ -144,6 +216,8 @@ def _body(structure_, kind: str) -> tuple[list[str], list[str]]:
         tau = _trace(tape, joints, n, full, full, grav)
         outs = [f"out[r, {j}] = {_name(t)}" for j, t in enumerate(tau)]
         return tape.lines, outs
+    if kind == "coriolis":
+        return tape.lines, _coriolis(tape, joints, n)
     cols = [_trace(tape, joints, n, False, None, None, unit=j) for j in range(n)]
     M = [
         [f"(0.5 * ({_name(cols[j][i])} + {_name(cols[i][j])}))" for j in range(n)] for i in range(n)
@@ -178,12 +252,55 @@ from numba import prange
 from math import cos, sin, sqrt
 
 _jit = numba.njit(cache={cache}, error_model="numpy", nogil=True)
+# FMA contraction and reciprocals move results by a few ulp (tests hold them to 1e-12 of the
+# numpy path); no nnan/ninf, so the folded finiteness check stays; no reassoc: after inlining it
+# folds sincos's two-term pi/2 into one (errors ~1e-12 at |q| ~ 1e5)
+_fjit = numba.njit(cache={cache}, error_model="numpy", nogil=True, fastmath={fast})
 _pjit = numba.njit(cache={cache}, error_model="numpy", nogil=True, parallel=True)
 CHUNK = {chunk}
+MAX = {max_abs!r}
 '''
+
+# sin and cos of one argument from one range reduction (fdlibm, Sun Microsystems 1993:
+# e_rem_pio2.c medium case, k_sin.c and k_cos.c as in FreeBSD msun), within 1 ulp of libm; about
+# a third of the cost of libm's separate sin and cos here. |x| > 1e5: libm (the two-term pi/2
+# is exact to ~1e-26 per multiple, so the reduction holds to 1 ulp up to |k| ~ 2^20).
+_SINCOS = """
+@_jit
+def sincos(x):
+    if not abs(x) <= 1e5:
+        return sin(x), cos(x)
+    k = round(x * 6.36619772367581382433e-01)
+    r = (x - k * 1.57079632673412561417e00) - k * 6.07710050650619224932e-11
+    z = r * r
+    s = r + z * r * (-1.66666666666666324348e-01 + z * (8.33333333332248946124e-03 + z * (
+        -1.98412698298579493134e-04 + z * (2.75573137070700676789e-06 + z * (
+            -2.50507602534068634195e-08 + z * 1.58969099521155010221e-10)))))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    c = w + (((1.0 - w) - hz) + z * z * (4.16666666666666019037e-02 + z * (
+        -1.38888888888741095749e-03 + z * (2.48015872894767294178e-05 + z * (
+            -2.75573143513906633035e-07 + z * (2.08757232129817482790e-09
+                                               + z * -1.13596475577881948265e-11))))))
+    i = int(k) & 3
+    if i == 0:
+        return s, c
+    if i == 1:
+        return c, -s
+    if i == 2:
+        return -s, -c
+    return -c, s
+"""
+
+#: fast-math flags of the generated row loops (numba's fastmath= set)
+FASTMATH = frozenset({"contract", "nsz", "arcp"})
+#: |x| above this fails the row loops' input check (backhoe.batching.MAX_MAGNITUDE)
+MAX_ABS = 1e12
 
 
 def _function(structure_, kind: str) -> list[str]:
+    """``{kind}_rows`` (rows lo..hi; returns how many rows hold a value that is not finite or
+    beyond MAX_ABS), ``{kind}_serial`` and ``{kind}_parallel`` (that count over all rows)."""
     pattern = structure_[0]
     n = len(pattern)
     lines, outs = _body(structure_, kind)
@@ -194,43 +311,60 @@ def _function(structure_, kind: str) -> list[str]:
         for k in range(18)
         if pattern[i][k] is None and f"p{i}_{k}" in used
     ]
-    args = {"inverse": "q, qd, x", "forward": "q, qd, x", "gravity": "q", "mass": "q"}[kind]
+    args = {"inverse": "q, qd, x", "forward": "q, qd, x", "gravity": "q", "mass": "q",
+            "coriolis": "q, qd"}[kind]  # fmt: skip
+    names = [f"q{j}" for j in range(n)]
     loads = [f"q{j} = q[r, {j}]" for j in range(n)]
     if kind in ("inverse", "forward"):
         loads += [f"v{j} = qd[r, {j}]" for j in range(n)] + [f"a{j} = x[r, {j}]" for j in range(n)]
+        names += [f"v{j}" for j in range(n)] + [f"a{j}" for j in range(n)]
+    if kind == "coriolis":
+        loads += [f"v{j} = qd[r, {j}]" for j in range(n)]
+        names += [f"v{j}" for j in range(n)]
+    check = " and ".join(f"abs({x}) <= MAX" for x in names)
     grav = [f"mg{k} = -g[{k}]" for k in range(3) if f"mg{k}" in used]
     src = [
-        "@_jit",
+        "@_fjit",
         f"def {kind}_rows(P, {args}, g, out, lo, hi):",
         *(f"    {c}" for c in consts + grav),
+        "    bad = 0",
         "    for r in range(lo, hi):",
-        *(f"        {x}" for x in loads + lines + outs),
+        *(f"        {x}" for x in loads),
+        f"        if not ({check}):",
+        "            bad += 1",
+        *(f"        {x}" for x in lines + outs),
+        "    return bad",
         "",
         "",
         "@_jit",
         f"def {kind}_serial(P, {args}, g, out):",
-        f"    {kind}_rows(P, {args}, g, out, 0, q.shape[0])",
+        f"    return {kind}_rows(P, {args}, g, out, 0, q.shape[0])",
         "",
         "",
         "@_pjit",
         f"def {kind}_parallel(P, {args}, g, out):",
         "    N = q.shape[0]",
+        "    bad = 0",
         "    for c in prange((N + CHUNK - 1) // CHUNK):",
         "        lo = c * CHUNK",
-        f"        {kind}_rows(P, {args}, g, out, lo, min(lo + CHUNK, N))",
+        f"        bad += {kind}_rows(P, {args}, g, out, lo, min(lo + CHUNK, N))",
+        "    return bad",
         "",
         "",
     ]
     return src
 
 
-KINDS = ("inverse", "gravity", "mass", "forward")
+KINDS = ("inverse", "gravity", "mass", "forward", "coriolis")
 
 
 def module_source(structure_, cache: bool, chunk: int) -> str:
     """The module with ``{kind}_serial`` and ``{kind}_parallel(P, arrays.., g, out)`` for each
-    kind of KINDS, for a :func:`structure`; `cache` sets numba's cache=."""
-    out = [_HEAD.format(cache=cache, chunk=chunk), ""]
+    kind of KINDS, for a :func:`structure` (each returns the number of rows whose inputs fail
+    the finite/magnitude check); `cache` sets numba's cache=."""
+    fast = "{" + ", ".join(repr(f) for f in sorted(FASTMATH)) + "}"
+    head = _HEAD.format(cache=cache, chunk=chunk, fast=fast, max_abs=MAX_ABS)
+    out = [head, _SINCOS, ""]
     for kind in KINDS:
         out += _function(structure_, kind)
     return "\n".join(out)
