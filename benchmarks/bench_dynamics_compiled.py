@@ -8,9 +8,9 @@ Run by hand (no assertions on time; it is not a test)::
 For each of mini-backhoe (3 DOF) and mini-backhoe-swing (4 DOF):
 
 * batched, N states in one call: ``backhoe.inverse_dynamics`` / ``forward_dynamics`` /
-  ``mass_matrix`` / ``gravity_torque`` (compiled: the straight-line code of the machine's
-  structure, all cores), the same inverse dynamics code called directly in a plain compiled loop
-  on one core and on all cores (no validation, no allocation: the attainable limit), the numpy
+  ``mass_matrix`` / ``gravity_torque`` / ``coriolis_matrix`` (compiled: the straight-line code of the machine's
+  structure, all cores), the same inverse (and forward) dynamics code called directly in a plain
+  compiled loop on one core and on all cores (preallocated output: the attainable limit), the numpy
   path (``fast=False``, on N/10 states), ``pin.rneaInParallel`` with all threads and ``pin.rnea``
   from a Python loop; and the memory-bandwidth floor: the bytes one state moves (q, qd, qdd read,
   tau written: 4 n doubles) over the copy bandwidth measured here (numpy copy of a 400 MB array,
@@ -20,7 +20,9 @@ For each of mini-backhoe (3 DOF) and mini-backhoe-swing (4 DOF):
   Pinocchio loop;
 * with ``--first-call``: fresh processes with an empty and a warm cache (BACKHOE_CACHE_DIR and
   NUMBA_CACHE_DIR in a temporary folder), timing the first one-state call and the first batched
-  call (1e5 states) after ``import backhoe``.
+  call (1e5 states) after ``import backhoe`` (default ``fast=None``: the numpy path for a one-off
+  call), then the same with ``fast=True`` (the compiled kernels: compiled or read from the cache)
+  and a first ``coriolis_matrix(fast=True)`` on 1e5 states.
 
 Each time is the best of ``--repeats`` runs. Every backhoe result is compared with Pinocchio's
 (max |difference|) so that a fast but wrong result cannot look good.
@@ -128,6 +130,15 @@ def batched(m, N, repeats, bw):
     )
     backhoe.gravity_torque(m, q)
     row("backhoe gravity_torque", best(lambda: backhoe.gravity_torque(m, q), repeats), N)
+    C = backhoe.coriolis_matrix(m, q, qd, fast=True)
+    h = np.array([pin.nonLinearEffects(model, data, qp[k], qd[k])
+                  - pin.computeGeneralizedGravity(model, data, qp[k]) for k in range(200)])  # fmt: skip
+    row(
+        "backhoe coriolis_matrix (C qd vs pin)",
+        best(lambda: backhoe.coriolis_matrix(m, q, qd, fast=True), repeats),
+        N,
+        float(np.max(np.abs(np.einsum("nij,nj->ni", C[:200], qd[:200]) - h))),
+    )
     P = compiled.pack(m)
     mod = compiled.structured(P, m.gravity)
     o = np.empty((N, n))
@@ -141,6 +152,12 @@ def batched(m, N, repeats, bw):
     row(
         "limit: same code, plain loop, all cores",
         best(lambda: mod.inverse_parallel(P, q, qd, qdd, m.gravity, o), repeats),
+        N,
+    )
+    mod.forward_parallel(P, q, qd, tau, m.gravity, o)
+    row(
+        "limit: forward, plain loop, all cores",
+        best(lambda: mod.forward_parallel(P, q, qd, tau, m.gravity, o), repeats),
         N,
     )
     Ns = max(N // 10, 1)
@@ -215,13 +232,21 @@ t0 = time.perf_counter()
 import numpy as np, backhoe
 m = backhoe.load_machine({machine!r})
 t1 = time.perf_counter()
-backhoe.inverse_dynamics(m, m.q_limits.mean(axis=1), np.zeros(m.n), np.zeros(m.n))
+z = np.zeros(m.n)
+backhoe.inverse_dynamics(m, m.q_limits.mean(axis=1), z, z)
 t2 = time.perf_counter()
 q = np.random.default_rng(0).uniform(-1, 1, (100_000, m.n))
 t3 = time.perf_counter()
 backhoe.inverse_dynamics(m, q, q, q)
 t4 = time.perf_counter()
-print(json.dumps(dict(imp=t1 - t0, one=t2 - t1, batch=t4 - t3)))
+backhoe.inverse_dynamics(m, q[0], q[0], q[0], fast=True)
+t5 = time.perf_counter()
+backhoe.inverse_dynamics(m, q, q, q, fast=True)
+t6 = time.perf_counter()
+backhoe.coriolis_matrix(m, q, q, fast=True)
+t7 = time.perf_counter()
+print(json.dumps(dict(imp=t1 - t0, one=t2 - t1, batch=t4 - t3, one_fast=t5 - t4,
+                      batch_fast=t6 - t5, coriolis_fast=t7 - t6)))
 """
 
 
@@ -260,7 +285,9 @@ def main(argv=None) -> int:
         if args.first_call:
             for label, t in first_calls(name):
                 print(f"  first calls, {label}: import+load {t['imp']:.2f} s, one state "
-                      f"{t['one']:.2f} s, 1e5 states {t['batch']:.2f} s")  # fmt: skip
+                      f"{t['one']:.2f} s, 1e5 states {t['batch']:.2f} s; fast=True: one state "
+                      f"{t['one_fast']:.2f} s, 1e5 states {t['batch_fast']:.2f} s, "
+                      f"coriolis_matrix 1e5 states {t['coriolis_fast']:.2f} s")  # fmt: skip
         print()
     return 0
 
