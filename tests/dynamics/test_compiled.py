@@ -128,8 +128,8 @@ FUNCTIONS = ["inverse", "inverse-paper", "inverse-load", "inverse-tip-force", "f
 
 def _cases():
     """Every function x machine x shape, except that the straight-line code, compiled per machine
-    structure and kind (CI's fresh cache compiles each), runs every kind for mini-backhoe, and
-    inverse dynamics for the others; in parallel, mini-backhoe's inverse dynamics. The Coriolis
+    structure and kind (CI's fresh cache compiles each), runs every kind for mini-backhoe,
+    inverse dynamics for the others and the swing's loaded kinds; in parallel, mini-backhoe's inverse dynamics. The Coriolis
     matrix runs the straight-line code at every size: serial for every machine, in parallel for
     mini-backhoe."""
     for fn in FUNCTIONS:
@@ -143,8 +143,10 @@ def _cases():
                     continue
                 if shape == "structured-parallel" and (name != "mini-backhoe" or fn != "inverse"):
                     continue
+                swing_load = name == "mini-backhoe-swing" and fn in ("inverse-load", "forward-load")
                 if shape == "structured-serial" and name != "mini-backhoe" and fn != "inverse":
-                    continue
+                    if not swing_load:  # the load in the swing's frame {1}, not the base's
+                        continue
                 yield fn, name, shape
 
 

@@ -414,29 +414,6 @@ def mass_one(P, q, out):
     return True
 
 
-@_jit
-def _load_rows(P, q, F, plane, k, out, lo, hi):
-    """out[i] -= J^T F (the tip load's torque) for states lo..hi."""
-    n = P.shape[0]
-    R = np.empty((n + 1, 3, 3))
-    o = np.empty((n + 1, 3))
-    S = np.empty((n, 9))
-    many = F.shape[0] > 1
-    for i in range(lo, hi):
-        S[:, 0] = 0.0
-        _tip_load(P, q[i], F, i if many else 0, plane, k, R, o, S)
-        for j in range(n):
-            out[i, j] += S[j, 0]
-
-
-@_pjit
-def _load_parallel(P, q, F, plane, k, out):
-    N = q.shape[0]
-    for c in prange((N + CHUNK - 1) // CHUNK):
-        lo = c * CHUNK
-        _load_rows(P, q, F, plane, k, out, lo, min(lo + CHUNK, N))
-
-
 _DEPENDS = (
     cache.file_hash(tracing.__file__, newton_euler.__file__),
     cache.versions("numba", "numpy"),
@@ -461,7 +438,7 @@ def structured(P, g):
     return mod
 
 
-def _straight(kind, P, q, g, out, *arrays) -> bool:
+def _straight(kind, P, q, g, out, *arrays) -> bool:  # arrays: qd, x (and F) as the kind takes
     """The structure's straight-line code on all rows; False when an input row is not finite
     or beyond 1e12 (checked in the same pass)."""
     mod = structured(P, g)
@@ -475,7 +452,8 @@ def _run(op, P, q, qd, x, g, F, plane, k, use_v, use_a, out, check):
         return _run(
             op, P, q[None], qd[None], x[None], g, F, plane, k, use_v, use_a, out[None], check
         )
-    if q.shape[0] >= STRUCTURED_MIN and (op == 1 or use_v == use_a):
+    loaded = F.shape[0] > 0
+    if q.shape[0] >= STRUCTURED_MIN and (op == 1 or use_v == use_a) and (use_v or not loaded):
         return _run_straight(op, P, q, qd, x, g, F, plane, k, use_v, out, check)
     if check and not _all_ok(q, qd, x):
         return False
@@ -486,22 +464,18 @@ def _run(op, P, q, qd, x, g, F, plane, k, use_v, use_a, out, check):
 
 def _run_straight(op, P, q, qd, x, g, F, plane, k, use_v, out, check) -> bool:
     """Large batches: the straight-line kernels check their own inputs as they read them (no
-    separate pass); the tip load's torque -J^T F comes from the generic kernel."""
-    loaded = F.shape[0] > 0
-    if loaded:
-        if check and not _ok(q):
-            return False
-        lt = np.zeros(q.shape)
-        _load_parallel(P, q, F, plane, k, lt)
-    if op == 0 and use_v:
-        ok = _straight("inverse", P, q, g, out, qd, x)
-    elif op == 0:
-        ok = _straight("gravity", P, q, g, out)
-    else:
-        ok = _straight("forward", P, q, g, out, qd, x - lt if loaded else x)
-    if op == 0 and loaded:
-        out += lt
-    return ok or not check
+    separate pass); a tip load F enters the recursion as a force on the last link (in frame
+    {k}: the plane's (x, y) components with `plane`, else base-frame rows)."""
+    if F.shape[0] == 0:
+        if op == 0 and use_v:
+            return _straight("inverse", P, q, g, out, qd, x) or not check
+        if op == 0:
+            return _straight("gravity", P, q, g, out) or not check
+        return _straight("forward", P, q, g, out, qd, x) or not check
+    if plane:
+        F = np.array([[F[0, 0], F[0, 1], 0.0]])
+    kind = f"{'inverse' if op == 0 else 'forward'}_load{k if plane else 0}"
+    return _straight(kind, P, q, g, out, qd, x, F) or not check
 
 
 def inverse(P, q, qd, qdd, g, F=None, plane=False, k=0, *, check=False):

@@ -103,9 +103,11 @@ class _Joint:
         return tuple(_add(*(_mul(self.inertia[r][k], w[k]) for k in range(3))) for r in range(3))
 
 
-def _rnea_chunk(joints, q, qd, qdd, vd0):
+def _rnea_chunk(joints, q, qd, qdd, vd0, f_tip=None):
     """tau_i of the recursion (a list of n (N,) arrays or 0.0); vd0 = -g, the base's
-    acceleration. Also run on symbols by :mod:`backhoe.dynamics.tracing`."""
+    acceleration; f_tip, the force the environment exerts on the last link at the origin of
+    frame {n}, in frame {n} (None: none). Also run on symbols by
+    :mod:`backhoe.dynamics.tracing`."""
     n = len(joints)
     cs = []
     w = (_ZERO, _ZERO, _ZERO)
@@ -127,7 +129,7 @@ def _rnea_chunk(joints, q, qd, qdd, vd0):
         F.append(_scale(jt.mass, ac))
         Nm.append(_vadd(jt.inertia_times(wd), _cross(w, jt.inertia_times(w))))
         ws.append(w)
-    f = (_ZERO, _ZERO, _ZERO)
+    f = (_ZERO, _ZERO, _ZERO) if f_tip is None else tuple(_neg(x) for x in f_tip)
     nm = (_ZERO, _ZERO, _ZERO)
     tau = [None] * n
     for i in range(n - 1, -1, -1):

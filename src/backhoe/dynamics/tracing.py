@@ -165,10 +165,11 @@ class _SymJoint(ne._Joint):
         self.offset = p(_OFF)
 
 
-def _trace(tape, joints, n, qd: bool, qdd: bool | None, gravity, unit=None, dual=False):
+def _trace(tape, joints, n, qd, qdd, gravity, unit=None, dual=False, load_from=None):
     """tau of the recursion with symbols q{j}, v{j} (if qd), a{j} (if qdd) or a unit
     acceleration of joint `unit` (a column of M), and gravity's nonzero components; with
-    `dual`, each tau carries its derivatives along q0..q{n-1} (_Dual)."""
+    `dual`, each tau carries its derivatives along q0..q{n-1} (_Dual); with `load_from` = s, a
+    tip force f0, f1, f2 (the soil's on the bucket tip, in frame {s}) acts on the last link."""
     q = [_Sym(tape, f"q{j}") for j in range(n)]
     if dual:
         q = [_Dual(x, tuple(1.0 if k == j else 0.0 for k in range(n))) for j, x in enumerate(q)]
@@ -179,7 +180,14 @@ def _trace(tape, joints, n, qd: bool, qdd: bool | None, gravity, unit=None, dual
     else:
         a = _Columns([_Sym(tape, f"a{j}") for j in range(n)]) if qdd else None
     vd0 = tuple(_Sym(tape, f"mg{k}") if gravity and gravity[k] else 0.0 for k in range(3))
-    return ne._rnea_chunk(joints, q, v, a, vd0)
+    tip = None
+    if load_from is not None:  # into frame {n}: R_j^T for j = s+1..n, as the recursion's own
+        tip = tuple(_Sym(tape, f"f{k}") for k in range(3))
+        for j in range(load_from, n):
+            jt = joints[j]
+            th = q[:, j] + jt.offset if jt.offset else q[:, j]
+            tip = jt.to_local(np.cos(th), np.sin(th), tip)
+    return ne._rnea_chunk(joints, q, v, a, vd0, tip)
 
 
 def _coriolis(tape, joints, n) -> list[str]:
@@ -211,9 +219,11 @@ def _body(structure_, kind: str) -> tuple[list[str], list[str]]:
     tape = _Tape()
     joints = [_SymJoint(tape, pattern, i) for i in range(n)]
     outs: list[str] = []
+    kind, _, frame = kind.partition("_load")
+    load_from = int(frame) if frame else None
     if kind in ("inverse", "gravity"):
         full = kind == "inverse"
-        tau = _trace(tape, joints, n, full, full, grav)
+        tau = _trace(tape, joints, n, full, full, grav, load_from=load_from)
         outs = [f"out[r, {j}] = {_name(t)}" for j, t in enumerate(tau)]
         return tape.lines, outs
     if kind == "coriolis":
@@ -225,7 +235,7 @@ def _body(structure_, kind: str) -> tuple[list[str], list[str]]:
     if kind == "mass":
         outs = [f"out[r, {i}, {j}] = {M[i][j]}" for i in range(n) for j in range(n)]
         return tape.lines, outs
-    bias = _trace(tape, joints, n, True, False, grav)
+    bias = _trace(tape, joints, n, True, False, grav, load_from=load_from)
     lines = list(tape.lines)
     lines += [f"m{i}{j} = {M[i][j]}" for i in range(n) for j in range(i + 1)]
     lines += [f"b{j} = a{j} - {_name(bias[j])}" for j in range(n)]
@@ -311,16 +321,19 @@ def _function(structure_, kind: str) -> list[str]:
         for k in range(18)
         if pattern[i][k] is None and f"p{i}_{k}" in used
     ]
+    base, _, frame = kind.partition("_load")
     args = {"inverse": "q, qd, x", "forward": "q, qd, x", "gravity": "q", "mass": "q",
-            "coriolis": "q, qd"}[kind]  # fmt: skip
+            "coriolis": "q, qd"}[base] + (", F" if frame else "")  # fmt: skip
     names = [f"q{j}" for j in range(n)]
     loads = [f"q{j} = q[r, {j}]" for j in range(n)]
-    if kind in ("inverse", "forward"):
+    if base in ("inverse", "forward"):
         loads += [f"v{j} = qd[r, {j}]" for j in range(n)] + [f"a{j} = x[r, {j}]" for j in range(n)]
         names += [f"v{j}" for j in range(n)] + [f"a{j}" for j in range(n)]
     if kind == "coriolis":
         loads += [f"v{j} = qd[r, {j}]" for j in range(n)]
         names += [f"v{j}" for j in range(n)]
+    if frame:  # F (1 or N, 3) [N], checked by the caller
+        loads += [f"f{k} = F[r if F.shape[0] > 1 else 0, {k}]" for k in range(3)]
     check = " and ".join(f"abs({x}) <= MAX" for x in names)
     grav = [f"mg{k} = -g[{k}]" for k in range(3) if f"mg{k}" in used]
     src = [
@@ -361,10 +374,14 @@ KINDS = ("inverse", "gravity", "mass", "forward", "coriolis")
 def module_source(structure_, cache: bool, chunk: int) -> str:
     """The module with ``{kind}_serial`` and ``{kind}_parallel(P, arrays.., g, out)`` for each
     kind of KINDS, for a :func:`structure` (each returns the number of rows whose inputs fail
-    the finite/magnitude check); `cache` sets numba's cache=."""
+    the finite/magnitude check), and ``inverse_load{s}`` / ``forward_load{s}`` with a tip force
+    F (1 or N, 3) [N] in frame {s} as a last argument (s = 0..n-1); `cache` sets numba's
+    cache=."""
     fast = "{" + ", ".join(repr(f) for f in sorted(FASTMATH)) + "}"
     head = _HEAD.format(cache=cache, chunk=chunk, fast=fast, max_abs=MAX_ABS)
     out = [head, _SINCOS, ""]
-    for kind in KINDS:
+    n = len(structure_[0])
+    loaded = [f"{k}_load{s}" for k in ("inverse", "forward") for s in range(n)]
+    for kind in (*KINDS, *loaded):
         out += _function(structure_, kind)
     return "\n".join(out)
