@@ -11,7 +11,10 @@ Machine numbers are packed by :func:`pack` into ``P``, shape (n, 18): a, d [m], 
 sin alpha, theta_offset [rad], mass [kg], com (3) [m] in frame {i}, inertia (9) [kg m^2] about
 the COM in frame {i}. The kernels are compiled with ``cache=True`` (numba's cache next to this
 file, or its per-user folder when that is not writable), so a second process does not compile.
-Batches of ``PARALLEL_MIN`` states or more run on all cores (``prange`` over chunks).
+Batches of ``PARALLEL_MIN`` states or more run on all cores (``prange`` over chunks); from
+``STRUCTURED_MIN`` states on, and for :func:`coriolis` at every size, the straight-line code of
+the machine's structure runs instead (:mod:`backhoe.dynamics.tracing`: the tip load as a force
+on the last link, the input check in the same loop).
 """
 
 from __future__ import annotations
