@@ -224,6 +224,9 @@ def test_the_lean_path_still_validates(fast, struct, requires_numba, monkeypatch
             backhoe.coriolis_matrix(m, np.stack([q, q]), np.stack([q, bad]), fast=True)
     with pytest.raises(InputError, match=r"`q` must have shape \(3,\)"):
         backhoe.gravity_torque(m, np.zeros(4), fast=fast)
+    for fn in (backhoe.gravity_torque, lambda m_, q_, fast: backhoe.coriolis_matrix(m_, q_, q_)):
+        with pytest.raises(InputError, match="`q` must be real numbers"):  # numpy cannot shape it
+            fn(m, [[1.0, 2.0], [3.0]], fast=fast)
     with pytest.raises(InputError, match="`machine` must be a backhoe Machine"):
         backhoe.inverse_dynamics("mini-backhoe", q, q, q, fast=fast)
     with pytest.raises(InputError, match="`load` as a tip force must have shape"):

@@ -71,6 +71,15 @@ _NUMPY_CALL_S, _NUMPY_STATE_S = 3e-4, 5e-7  # s per call and per state on the nu
 _numpy_seconds = 0.0
 
 
+def _rows(q) -> int:
+    """N of a (N, n) batch, else 0 (also for input numpy cannot shape: validation reports it)."""
+    try:
+        shape = np.shape(q)
+    except ValueError:  # a ragged list
+        return 0
+    return shape[0] if len(shape) == 2 else 0
+
+
 def _use_fast(fast, method: str, q=None) -> bool:
     """Whether the compiled Newton-Euler kernels run (`fast`: None auto, True, False)."""
     global _numpy_seconds
@@ -79,7 +88,7 @@ def _use_fast(fast, method: str, q=None) -> bool:
             return False
         if _kernels is not None:
             return True
-        states = np.shape(q)[0] if np.ndim(q) == 2 else 1
+        states = _rows(q) or 1
         _numpy_seconds += _NUMPY_CALL_S + _NUMPY_STATE_S * states
         return _numpy_seconds > AUTO_SECONDS
     if fast is False:
@@ -565,7 +574,7 @@ def _use_fast_coriolis(fast, method: str, q) -> bool:
     if fast is True and method != "lagrange-euler":
         raise InputError(f'`fast=True` computes method "lagrange-euler"; got method {method!r}')
     least = _STRUCTURED_MIN if _kernels is None else _kernels.STRUCTURED_MIN
-    if fast is None and (np.ndim(q) != 2 or np.shape(q)[0] < least):
+    if fast is None and _rows(q) < least:
         return False
     return _use_fast(fast, "newton-euler" if method == "lagrange-euler" else method, q)
 
