@@ -33,6 +33,16 @@ def compiled_loaded() -> None:
     _compiled_loaded = True
 
 
+def batch_rows(q) -> int:
+    """N of a (N, n) batch, else 0 (also for input numpy cannot shape, such as a ragged list:
+    validation reports it)."""
+    try:
+        shape = np.shape(q)
+    except ValueError:
+        return 0
+    return shape[0] if len(shape) == 2 else 0
+
+
 def use_fast(fast, q, call_s: float, state_s: float, unsupported: str | None = None) -> bool:
     """Whether the compiled kernels run, for `fast` None (auto), True or False.
 
@@ -45,8 +55,7 @@ def use_fast(fast, q, call_s: float, state_s: float, unsupported: str | None = N
             return True
         if not HAS_NUMBA or unsupported is not None:
             return False
-        states = np.shape(q)[0] if np.ndim(q) == 2 else 1
-        _numpy_seconds += call_s + state_s * states
+        _numpy_seconds += call_s + state_s * max(batch_rows(q), 1)
         return _numpy_seconds > AUTO_SECONDS
     if fast is False:
         return False

@@ -7,7 +7,8 @@ read: ``"physical"`` (default) or ``"paper"`` (see :mod:`backhoe.dynamics.conven
 
 Every function takes single states, shape (n,), or batches, shape (N, n), and returns the
 same leading shape. With numba installed, inverse and forward dynamics, the mass matrix and the
-gravity torque of "newton-euler" run compiled (:mod:`backhoe.dynamics.compiled`; ``fast=``). Angles are DH joint variables q [rad] (DH theta = q + theta_offset).
+gravity torque of "newton-euler" and the Coriolis matrix of "lagrange-euler" run compiled
+(:mod:`backhoe.dynamics.compiled`; ``fast=``). Angles are DH joint variables q [rad] (DH theta = q + theta_offset).
 """
 
 from __future__ import annotations
@@ -17,7 +18,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from backhoe.batching import check_machine, compiled_loaded, joint_batches, lean_rows, use_fast
+from backhoe.batching import (
+    batch_rows,
+    check_machine,
+    compiled_loaded,
+    joint_batches,
+    lean_rows,
+    use_fast,
+)
 from backhoe.dynamics import lagrange, paper
 from backhoe.dynamics.conventions import Conventions, get_conventions
 from backhoe.dynamics.newton_euler import rnea
@@ -49,6 +57,7 @@ _packed: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # machine -> i
 _FLOAT = np.dtype(float)
 _CALL_S, _STATE_S = 3e-4, 5e-7  # s per call and per state on the numpy path (for use_fast)
 _NE = "newton-euler"  # the default method, the only one compiled
+_STRUCTURED_MIN = 100_000  # compiled.STRUCTURED_MIN, without importing numba to read it
 
 
 def _compiled():
@@ -476,7 +485,9 @@ def mass_matrix(
     return M[0] if single else M
 
 
-def coriolis_matrix(machine: Machine, q, qd, *, method: str = "lagrange-euler") -> np.ndarray:
+def coriolis_matrix(
+    machine: Machine, q, qd, *, method: str = "lagrange-euler", fast: bool | None = None
+) -> np.ndarray:
     """Coriolis/centripetal matrix C(q, qd) (the paper's H) from the Christoffel symbols of M,
     shape (n, n) or (N, n, n) [kg m^2 / s]; C qd is the velocity torque and dM/dt - 2C is
     skew-symmetric.
@@ -491,6 +502,11 @@ def coriolis_matrix(machine: Machine, q, qd, *, method: str = "lagrange-euler") 
         Joint rates [rad/s]; a single row broadcasts against a batch.
     method : {"lagrange-euler", "paper"}
         Newton-Euler yields C qd, not the matrix, so it is not offered here.
+    fast : bool or None
+        Compiled kernel (numba): the same Christoffel symbols, from the derivatives of M's
+        traced Newton-Euler columns, compiled once per machine structure (same numbers as
+        "lagrange-euler" to ~1e-12, without SymPy). None uses it as ``inverse_dynamics`` does
+        and only for batches of ``compiled.STRUCTURED_MIN`` states or more; True requires it.
 
     Returns
     -------
@@ -498,6 +514,12 @@ def coriolis_matrix(machine: Machine, q, qd, *, method: str = "lagrange-euler") 
         C(q, qd) [kg m^2/s].
     """
     _check_method(method, ("lagrange-euler", "paper"))
+    if _use_fast_coriolis(fast, method, q):
+        rec, K = _params(machine, "coriolis matrix"), _compiled()
+        P = rec.P
+        return _fast_call(
+            machine, ("q", "qd"), (q, qd), lambda q_, qd_, c: K.coriolis(P, q_, qd_, rec.g, check=c)
+        )
     b, single, N = joint_batches(machine, q=q, qd=qd)
     machine.require_mass_properties("coriolis matrix")
     th = _theta(machine, b["q"])
@@ -506,6 +528,16 @@ def coriolis_matrix(machine: Machine, q, qd, *, method: str = "lagrange-euler") 
     else:
         C = paper.printed_H(paper.paper_parameters(machine), th, b["qd"])
     return C[0] if single else C
+
+
+def _use_fast_coriolis(fast, method: str, q) -> bool:
+    """_use_fast for the Christoffel kernel (method "lagrange-euler"); fast=None only for
+    batches of STRUCTURED_MIN states or more, where its compile per structure pays."""
+    least = _STRUCTURED_MIN if _kernels is None else _kernels.STRUCTURED_MIN
+    if fast is None and batch_rows(q) < least:
+        return False
+    why = f'`fast=True` computes method "lagrange-euler"; got method {method!r}'
+    return use_fast(fast, q, _CALL_S, _STATE_S, None if method == "lagrange-euler" else why)
 
 
 def gravity_torque(

@@ -11,7 +11,10 @@ Machine numbers are packed by :func:`pack` into ``P``, shape (n, 18): a, d [m], 
 sin alpha, theta_offset [rad], mass [kg], com (3) [m] in frame {i}, inertia (9) [kg m^2] about
 the COM in frame {i}. The kernels are compiled with ``cache=True`` (numba's cache next to this
 file, or its per-user folder when that is not writable), so a second process does not compile.
-Batches of ``PARALLEL_MIN`` states or more run on all cores (``prange`` over chunks).
+Batches of ``PARALLEL_MIN`` states or more run on all cores (``prange`` over chunks); from
+``STRUCTURED_MIN`` states on, and for :func:`coriolis` at every size, the straight-line code of
+the machine's structure runs instead (:mod:`backhoe.dynamics.tracing`: the tip load as a force
+on the last link, the input check in the same loop).
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ __all__ = [
     "forward_one",
     "gravity_one",
     "mass_one",
+    "coriolis",
     "PARALLEL_MIN",
     "CHUNK",
 ]
@@ -461,29 +465,6 @@ def mass_one(P, q, out):
     return True
 
 
-@_jit
-def _load_rows(P, q, F, plane, k, out, lo, hi):
-    """out[i] -= J^T F (the tip load's torque) for states lo..hi."""
-    n = P.shape[0]
-    R = np.empty((n + 1, 3, 3))
-    o = np.empty((n + 1, 3))
-    S = np.empty((n, 9))
-    many = F.shape[0] > 1
-    for i in range(lo, hi):
-        S[:, 0] = 0.0
-        _tip_load(P, q[i], F, i if many else 0, plane, k, R, o, S)
-        for j in range(n):
-            out[i, j] += S[j, 0]
-
-
-@_pjit
-def _load_parallel(P, q, F, plane, k, out):
-    N = q.shape[0]
-    for c in prange((N + CHUNK - 1) // CHUNK):
-        lo = c * CHUNK
-        _load_rows(P, q, F, plane, k, out, lo, min(lo + CHUNK, N))
-
-
 _DEPENDS = (
     cache.file_hash(tracing.__file__, newton_euler.__file__),
     cache.versions("numba", "numpy"),
@@ -508,10 +489,12 @@ def structured(P, g):
     return mod
 
 
-def _straight(kind, P, q, g, out, *arrays):
+def _straight(kind, P, q, g, out, *arrays) -> bool:  # arrays: qd, x (and F) as the kind takes
+    """The structure's straight-line code on all rows; False when an input row is not finite
+    or beyond 1e12 (checked in the same pass)."""
     mod = structured(P, g)
     run = getattr(mod, f"{kind}_parallel" if q.shape[0] >= PARALLEL_MIN else f"{kind}_serial")
-    run(P, q, *arrays, g, out)
+    return run(P, q, *arrays, g, out) == 0
 
 
 def _run(op, P, q, qd, x, g, F, plane, k, use_v, use_a, out, check):
@@ -520,24 +503,30 @@ def _run(op, P, q, qd, x, g, F, plane, k, use_v, use_a, out, check):
         return _run(
             op, P, q[None], qd[None], x[None], g, F, plane, k, use_v, use_a, out[None], check
         )
+    loaded = F.shape[0] > 0
+    if q.shape[0] >= STRUCTURED_MIN and (op == 1 or use_v == use_a) and (use_v or not loaded):
+        return _run_straight(op, P, q, qd, x, g, F, plane, k, use_v, out, check)
     if check and not _all_ok(q, qd, x):
         return False
-    if q.shape[0] >= STRUCTURED_MIN and (op == 1 or use_v == use_a):
-        if F.shape[0] > 0:  # the load's torque -J^T F by the generic kernel
-            lt = np.zeros(q.shape)
-            _load_parallel(P, q, F, plane, k, lt)
-        if op == 0 and use_v:
-            _straight("inverse", P, q, g, out, qd, x)
-        elif op == 0:
-            _straight("gravity", P, q, g, out)
-        else:
-            _straight("forward", P, q, g, out, qd, x - lt if F.shape[0] > 0 else x)
-        if op == 0 and F.shape[0] > 0:
-            out += lt
-        return True
     run = _parallel if q.shape[0] >= PARALLEL_MIN else _serial
     run(op, P, q, qd, x, g, F, plane, k, use_v, use_a, out)
     return True
+
+
+def _run_straight(op, P, q, qd, x, g, F, plane, k, use_v, out, check) -> bool:
+    """Large batches: the straight-line kernels check their own inputs as they read them (no
+    separate pass); a tip load F enters the recursion as a force on the last link (in frame
+    {k}: the plane's (x, y) components with `plane`, else base-frame rows)."""
+    if F.shape[0] == 0:
+        if op == 0 and use_v:
+            return _straight("inverse", P, q, g, out, qd, x) or not check
+        if op == 0:
+            return _straight("gravity", P, q, g, out) or not check
+        return _straight("forward", P, q, g, out, qd, x) or not check
+    if plane:
+        F = np.array([[F[0, 0], F[0, 1], 0.0]])
+    kind = f"{'inverse' if op == 0 else 'forward'}_load{k if plane else 0}"
+    return _straight(kind, P, q, g, out, qd, x, F) or not check
 
 
 def inverse(P, q, qd, qdd, g, F=None, plane=False, k=0, *, check=False):
@@ -565,10 +554,23 @@ def mass(P, q, g, *, check=False):
     out = np.empty(q.shape + (n,))
     if check and q.ndim == 1:
         return out if _mass_checked_one(P, q, out) else None
-    if check and not _ok(q):
-        return None
-    if q.shape[0] >= STRUCTURED_MIN:
-        _straight("mass", P, q, g, out)  # g only picks the module of the machine's structure
+    if q.shape[0] >= STRUCTURED_MIN:  # g only picks the module of the machine's structure
+        if not _straight("mass", P, q, g, out) and check:
+            return None
     else:
+        if check and not _ok(q):
+            return None
         (_mass_parallel if q.shape[0] >= PARALLEL_MIN else _mass_serial)(P, q, out)
     return out
+
+
+def coriolis(P, q, qd, g, *, check=False):
+    """C(q, qd), shape (N, n, n) [kg m^2/s] for q, qd (N, n): the Christoffel form of
+    lagrange.py by the structure's straight-line code at every batch size (g only picks the
+    module); with `check` None when a value is bad, as inverse()."""
+    if q.ndim == 1:
+        out = coriolis(P, q[None], qd[None], g, check=check)
+        return None if out is None else out[0]
+    out = np.empty(q.shape + (q.shape[1],))
+    ok = _straight("coriolis", P, q, g, out, qd)
+    return out if ok or not check else None
