@@ -33,6 +33,22 @@ def compiled_loaded() -> None:
     _compiled_loaded = True
 
 
+FAST_DOC = """fast : bool or None
+        Compiled kernels (numba, ``pip install backhoe[fast]``; the same numbers as the numpy
+        path, to ~1e-12). None uses them when numba is installed, the call's options have a
+        kernel, and the process has either loaded compiled kernels already or spent about
+        ``backhoe.batching.AUTO_SECONDS`` on numpy paths (a loop of calls, one huge batch), so
+        a one-off call never pays their load; True requires them (an InputError without numba
+        or a kernel), False takes the numpy path."""
+
+
+def documents_fast(fn):
+    """Put :data:`FAST_DOC`, the one description of the ``fast`` keyword, where `fn`'s
+    docstring says ``{fast}``."""
+    fn.__doc__ = fn.__doc__.replace("{fast}", FAST_DOC)
+    return fn
+
+
 def batch_rows(q) -> int:
     """N of a (N, n) batch, else 0 (also for input numpy cannot shape, such as a ragged list:
     validation reports it)."""

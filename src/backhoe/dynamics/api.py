@@ -22,6 +22,7 @@ from backhoe.batching import (
     batch_rows,
     check_machine,
     compiled_loaded,
+    documents_fast,
     joint_batches,
     lean_rows,
     use_fast,
@@ -362,6 +363,7 @@ def torque_terms(
     return TorqueTerms(*(pick(x) for x in (inertia, coriolis, gravity, load_t, tau)))
 
 
+@documents_fast
 def inverse_dynamics(
     machine: Machine,
     q,
@@ -392,12 +394,7 @@ def inverse_dynamics(
         Formulation (module docstring); "paper" only for the seed paper's 3-DOF machine.
     conventions : {"physical", "paper"} or Conventions
         How the equations are read (:mod:`backhoe.dynamics.conventions`).
-    fast : bool or None
-        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
-        path, to ~1e-12): None uses them when numba is installed, the method is
-        "newton-euler" and the process has either loaded them already or spent about
-        ``backhoe.batching.AUTO_SECONDS`` on the numpy path (a loop of calls, one huge batch), so a one-off
-        call never pays their load; True requires them, False takes the numpy path.
+    {fast}
 
     Returns
     -------
@@ -426,6 +423,7 @@ def inverse_dynamics(
     return tau[0] if single else tau
 
 
+@documents_fast
 def mass_matrix(
     machine: Machine, q, *, method: str = "newton-euler", fast: bool | None = None
 ) -> np.ndarray:
@@ -442,12 +440,7 @@ def mass_matrix(
         Joint angles [rad] (DH theta = q + theta_offset).
     method : {"newton-euler", "lagrange-euler", "paper"}
         Formulation (module docstring); "paper" only for the seed paper's 3-DOF machine.
-    fast : bool or None
-        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
-        path, to ~1e-12): None uses them when numba is installed, the method is
-        "newton-euler" and the process has either loaded them already or spent about
-        ``backhoe.batching.AUTO_SECONDS`` on the numpy path (a loop of calls, one huge batch), so a one-off
-        call never pays their load; True requires them, False takes the numpy path.
+    {fast}
 
     Returns
     -------
@@ -540,6 +533,7 @@ def _use_fast_coriolis(fast, method: str, q) -> bool:
     return use_fast(fast, q, _CALL_S, _STATE_S, None if method == "lagrange-euler" else why)
 
 
+@documents_fast
 def gravity_torque(
     machine: Machine,
     q,
@@ -560,12 +554,7 @@ def gravity_torque(
         Formulation (module docstring); "paper" only for the seed paper's 3-DOF machine.
     conventions : {"physical", "paper"} or Conventions
         How the equations are read (:mod:`backhoe.dynamics.conventions`).
-    fast : bool or None
-        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
-        path, to ~1e-12): None uses them when numba is installed, the method is
-        "newton-euler" and the process has either loaded them already or spent about
-        ``backhoe.batching.AUTO_SECONDS`` on the numpy path (a loop of calls, one huge batch), so a one-off
-        call never pays their load; True requires them, False takes the numpy path.
+    {fast}
 
     Returns
     -------
@@ -595,6 +584,7 @@ def gravity_torque(
     return G[0] if single else G
 
 
+@documents_fast
 def forward_dynamics(
     machine: Machine,
     q,
@@ -625,12 +615,7 @@ def forward_dynamics(
         Formulation (module docstring); "paper" only for the seed paper's 3-DOF machine.
     conventions : {"physical", "paper"} or Conventions
         How the equations are read (:mod:`backhoe.dynamics.conventions`).
-    fast : bool or None
-        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
-        path, to ~1e-12): None uses them when numba is installed, the method is
-        "newton-euler" and the process has either loaded them already or spent about
-        ``backhoe.batching.AUTO_SECONDS`` on the numpy path (a loop of calls, one huge batch), so a one-off
-        call never pays their load; True requires them, False takes the numpy path.
+    {fast}
 
     Returns
     -------

@@ -22,6 +22,7 @@ from backhoe.batching import (
     as_batch,
     broadcast_rows,
     compiled_loaded,
+    documents_fast,
     joint_batches,
     lean_rows,
     same_length,
@@ -107,6 +108,7 @@ def _out(x, single):
     return x[0] if single else x
 
 
+@documents_fast
 def cylinder_lengths(machine, q, *, fast: bool | None = None) -> np.ndarray:
     """Pin-to-pin lengths of the (boom, arm, bucket) cylinders, shape (3,) or (N, 3) [m].
 
@@ -116,11 +118,7 @@ def cylinder_lengths(machine, q, *, fast: bool | None = None) -> np.ndarray:
         A machine with a ``[hydraulics]`` section (BackhoeError otherwise).
     q : array_like, shape (n,) or (N, n)
         Joint angles [rad].
-    fast : bool or None
-        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
-        path, to ~1e-12): None uses them once the process has loaded compiled kernels or spent
-        about ``backhoe.batching.AUTO_SECONDS`` on numpy paths; True requires them, False
-        takes the numpy path.
+    {fast}
 
     Returns
     -------
@@ -135,6 +133,7 @@ def cylinder_lengths(machine, q, *, fast: bool | None = None) -> np.ndarray:
     return _out(_kin(machine, b["q"])[0], single)
 
 
+@documents_fast
 def cylinder_jacobian(machine, q, *, fast: bool | None = None) -> np.ndarray:
     """ds/dq, shape (3, n) or (N, 3, n) [m/rad]: row c is cylinder c, column j joint j.
 
@@ -146,11 +145,7 @@ def cylinder_jacobian(machine, q, *, fast: bool | None = None) -> np.ndarray:
         A machine with a ``[hydraulics]`` section (BackhoeError otherwise).
     q : array_like, shape (n,) or (N, n)
         Joint angles [rad].
-    fast : bool or None
-        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
-        path, to ~1e-12): None uses them once the process has loaded compiled kernels or spent
-        about ``backhoe.batching.AUTO_SECONDS`` on numpy paths; True requires them, False
-        takes the numpy path.
+    {fast}
 
     Returns
     -------

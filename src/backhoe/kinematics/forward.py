@@ -13,6 +13,7 @@ from backhoe.batching import (
     as_batch,
     check_machine,
     compiled_loaded,
+    documents_fast,
     lean_rows,
     use_fast,
 )
@@ -89,6 +90,7 @@ def frame_transforms(machine: Machine, q) -> np.ndarray:
     return T[0] if single else T
 
 
+@documents_fast
 def tip_position(machine: Machine, q, *, fast: bool | None = None) -> np.ndarray:
     """Bucket tip position in the base frame, shape (3,) or (N, 3) [m].
 
@@ -98,11 +100,7 @@ def tip_position(machine: Machine, q, *, fast: bool | None = None) -> np.ndarray
         The machine (:func:`backhoe.load_machine`).
     q : array_like, shape (n,) or (N, n)
         Joint angles [rad].
-    fast : bool or None
-        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
-        path, to ~1e-12): None uses them once the process has loaded compiled kernels or spent
-        about ``backhoe.batching.AUTO_SECONDS`` on numpy paths; True requires them, False
-        takes the numpy path.
+    {fast}
 
     Returns
     -------
@@ -138,6 +136,7 @@ def com_positions(machine: Machine, q) -> np.ndarray:
     return p[0] if single else p
 
 
+@documents_fast
 def tip_jacobian(machine: Machine, q, *, fast: bool | None = None) -> np.ndarray:
     """Geometric Jacobian of the bucket tip in the base frame.
 
@@ -147,11 +146,7 @@ def tip_jacobian(machine: Machine, q, *, fast: bool | None = None) -> np.ndarray
         The machine (:func:`backhoe.load_machine`).
     q : array_like, shape (n,) or (N, n)
         Joint angles [rad].
-    fast : bool or None
-        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
-        path, to ~1e-12): None uses them once the process has loaded compiled kernels or spent
-        about ``backhoe.batching.AUTO_SECONDS`` on numpy paths; True requires them, False
-        takes the numpy path.
+    {fast}
 
     Returns
     -------
