@@ -7,18 +7,26 @@ read: ``"physical"`` (default) or ``"paper"`` (see :mod:`backhoe.dynamics.conven
 
 Every function takes single states, shape (n,), or batches, shape (N, n), and returns the
 same leading shape. With numba installed, inverse and forward dynamics, the mass matrix and the
-gravity torque of "newton-euler" run compiled (:mod:`backhoe.dynamics.compiled`; ``fast=``). Angles are DH joint variables q [rad] (DH theta = q + theta_offset).
+gravity torque of "newton-euler" and the Coriolis matrix of "lagrange-euler" run compiled
+(:mod:`backhoe.dynamics.compiled`; ``fast=``). Angles are DH joint variables q [rad] (DH theta = q + theta_offset).
 """
 
 from __future__ import annotations
 
-import importlib.util
 import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
-from backhoe.batching import check_machine, joint_batches
+from backhoe.batching import (
+    batch_rows,
+    check_machine,
+    compiled_loaded,
+    documents_fast,
+    joint_batches,
+    lean_rows,
+    use_fast,
+)
 from backhoe.dynamics import lagrange, paper
 from backhoe.dynamics.conventions import Conventions, get_conventions
 from backhoe.dynamics.newton_euler import rnea
@@ -45,10 +53,12 @@ __all__ = [
 
 METHODS = ("newton-euler", "lagrange-euler", "paper")
 _CHUNK = 8192
-_HAS_NUMBA = importlib.util.find_spec("numba") is not None
 _kernels = None  # backhoe.dynamics.compiled once imported (it imports numba: 0.8 s)
 _packed: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # machine -> its numbers
 _FLOAT = np.dtype(float)
+_CALL_S, _STATE_S = 3e-4, 5e-7  # s per call and per state on the numpy path (for use_fast)
+_NE = "newton-euler"  # the default method, the only one compiled
+_STRUCTURED_MIN = 100_000  # compiled.STRUCTURED_MIN, without importing numba to read it
 
 
 def _compiled():
@@ -57,38 +67,14 @@ def _compiled():
         from backhoe.dynamics import compiled  # imports numba: only when the fast path runs
 
         _kernels = compiled
+        compiled_loaded()
     return _kernels
 
 
-# fast=None: the compiled kernels cost a numba import and a cache load (0.5-2 s in a fresh
-# process; a first compile on an empty cache ~10 s) that a one-shot call (a CLI command, a
-# test) never earns back. The numpy path runs until this process has spent about that long on
-# it, estimated per call; then, or once the kernels are loaded anyway, the compiled path runs.
-AUTO_SECONDS = 0.5  # s of numpy work before fast=None switches to the compiled kernels
-_NUMPY_CALL_S, _NUMPY_STATE_S = 3e-4, 5e-7  # s per call and per state on the numpy path
-_numpy_seconds = 0.0
-
-
-def _use_fast(fast, method: str, q=None) -> bool:
-    """Whether the compiled Newton-Euler kernels run (`fast`: None auto, True, False)."""
-    global _numpy_seconds
-    if fast is None:
-        if not (_HAS_NUMBA and method == "newton-euler"):
-            return False
-        if _kernels is not None:
-            return True
-        states = np.shape(q)[0] if np.ndim(q) == 2 else 1
-        _numpy_seconds += _NUMPY_CALL_S + _NUMPY_STATE_S * states
-        return _numpy_seconds > AUTO_SECONDS
-    if fast is False:
-        return False
-    if fast is not True:
-        raise InputError(f"`fast` must be True, False or None; got {short_repr(fast)}")
-    if not _HAS_NUMBA:
-        raise InputError("`fast=True` needs numba (pip install backhoe[fast]); it is not installed")
-    if method != "newton-euler":
-        raise InputError(f'`fast=True` computes method "newton-euler"; got method {method!r}')
-    return True
+def _why(method: str) -> str:
+    """Why `method` has no compiled kernel (the switch :func:`backhoe.batching.use_fast` then
+    takes the numpy path for fast=None and raises this for fast=True)."""
+    return f'`fast=True` computes method "newton-euler"; got method {method!r}'
 
 
 @dataclass(frozen=True)
@@ -103,52 +89,30 @@ class _Packed:
         return self.g if conv is None or conv.gravity_sign == 1.0 else conv.gravity_sign * self.g
 
 
+_last: tuple = (None, None)  # (machine, _Packed) of the last call: a caller's loop skips the lookup
+
+
 def _params(machine: Machine, what: str) -> _Packed:
     """The machine's packed numbers, cached per machine (machines are immutable); the checks
     that it is a Machine with mass properties (for `what`) on the first call."""
+    global _last
+    last, rec = _last
+    if machine is last:
+        return rec
     rec = _packed.get(machine) if type(machine) is Machine else None
     if rec is None:
         check_machine(machine)
         machine.require_mass_properties(what)
         rec = _Packed(_compiled().pack(machine), np.array(machine.gravity), machine.n)
         _packed[machine] = rec
+    _last = (machine, rec)
     return rec
-
-
-def _one(kernel, P, q, *args) -> bool:
-    """A one-state kernel on (P, q, arrays.., out): False when q is not a vector, the kernel
-    does not take the arrays (not float vectors: a TypeError, no compile; numba's message is
-    slow to build, hence the check of q first) or finds a bad value; the caller validates."""
-    if type(q) is not np.ndarray or q.ndim != 1:
-        return False
-    try:
-        return kernel(P, q, *args)
-    except Exception:  # noqa: BLE001 - numba's typeof of odd input (TypeError, ValueError, ..)
-        return False
-
-
-def _lean_rows(machine, arrays) -> bool:
-    """Whether the arrays can go to the kernels as they are: float arrays of one shape (n,), or
-    C-contiguous of one shape (N, n), N >= 1 (the kernels then check finiteness and magnitude
-    themselves; anything else is validated in full)."""
-    first = arrays[0]
-    if type(first) is not np.ndarray:
-        return False
-    shape = first.shape
-    if len(shape) not in (1, 2) or shape[-1] != machine.n or shape[0] == 0:
-        return False
-    for a in arrays:
-        if type(a) is not np.ndarray or a.dtype is not _FLOAT or a.shape != shape:
-            return False
-        if len(shape) == 2 and not a.flags.c_contiguous:
-            return False
-    return True
 
 
 def _fast_call(machine, names, arrays, run):
     """run(*arrays, check) shaped as the public result: on the lean path with the kernel's own
     check, else after full validation (which raises on bad input) on (N, n) batches."""
-    if _lean_rows(machine, arrays):
+    if lean_rows(machine.n, arrays):
         out = run(*arrays, True)
         if out is not None:
             return out
@@ -180,13 +144,17 @@ def _fast_load(load, conv: Conventions, N: int | None):
 def _fast_dynamics(op, machine, what, q, qd, x, load, conv):
     """Compiled inverse (op "inverse", x = qdd) or forward (op "forward", x = tau) dynamics,
     shape (n,) or (N, n) as the inputs."""
-    K = _compiled()
+    K = _kernels or _compiled()
     rec = _params(machine, what)
-    P, g = rec.P, rec.gravity(conv)
-    if load is None:  # the hot path of a caller's own loop: one state
+    P = rec.P
+    g = rec.g if conv.gravity_sign == 1.0 else rec.gravity(conv)
+    if load is None and type(q) is np.ndarray and q.ndim == 1:  # a caller's own loop
         out = np.empty(rec.n)
-        if _one(K.inverse_one if op == "inverse" else K.forward_one, P, q, qd, x, g, out):
-            return out
+        try:
+            if (K.inverse_one if op == "inverse" else K.forward_one)(P, q, qd, x, g, out):
+                return out
+        except Exception:  # noqa: BLE001 - numba's typeof of odd input: validated below
+            pass
     kernel = K.inverse if op == "inverse" else K.forward
     extra = None
 
@@ -395,6 +363,7 @@ def torque_terms(
     return TorqueTerms(*(pick(x) for x in (inertia, coriolis, gravity, load_t, tau)))
 
 
+@documents_fast
 def inverse_dynamics(
     machine: Machine,
     q,
@@ -425,12 +394,7 @@ def inverse_dynamics(
         Formulation (module docstring); "paper" only for the seed paper's 3-DOF machine.
     conventions : {"physical", "paper"} or Conventions
         How the equations are read (:mod:`backhoe.dynamics.conventions`).
-    fast : bool or None
-        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
-        path, to ~1e-12): None uses them when numba is installed, the method is
-        "newton-euler" and the process has either loaded them already or spent about
-        ``AUTO_SECONDS`` on the numpy path (a loop of calls, or one huge batch), so a one-off
-        call never pays their load; True requires them, False takes the numpy path.
+    {fast}
 
     Returns
     -------
@@ -446,9 +410,10 @@ def inverse_dynamics(
     >>> [round(float(t)) for t in tau]
     [-10519, -5347, -3790]
     """
-    _check_method(method)
+    if method != "newton-euler":  # the default: a loop's hot path skips the check
+        _check_method(method)
     conv = get_conventions(conventions)
-    if _use_fast(fast, method, q):
+    if use_fast(fast, q, _CALL_S, _STATE_S, None if method == _NE else _why(method)):
         return _fast_dynamics("inverse", machine, "inverse dynamics", q, qd, qdd, load, conv)
     b, single, N = joint_batches(machine, q=q, qd=qd, qdd=qdd)
     machine.require_mass_properties("inverse dynamics")
@@ -458,6 +423,7 @@ def inverse_dynamics(
     return tau[0] if single else tau
 
 
+@documents_fast
 def mass_matrix(
     machine: Machine, q, *, method: str = "newton-euler", fast: bool | None = None
 ) -> np.ndarray:
@@ -474,25 +440,25 @@ def mass_matrix(
         Joint angles [rad] (DH theta = q + theta_offset).
     method : {"newton-euler", "lagrange-euler", "paper"}
         Formulation (module docstring); "paper" only for the seed paper's 3-DOF machine.
-    fast : bool or None
-        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
-        path, to ~1e-12): None uses them when numba is installed, the method is
-        "newton-euler" and the process has either loaded them already or spent about
-        ``AUTO_SECONDS`` on the numpy path (a loop of calls, or one huge batch), so a one-off
-        call never pays their load; True requires them, False takes the numpy path.
+    {fast}
 
     Returns
     -------
     ndarray, shape (n, n) or (N, n, n)
         M(q) [kg m^2] (rotational joints), symmetric positive definite.
     """
-    _check_method(method)
-    if _use_fast(fast, method, q):
-        rec, K = _params(machine, "mass matrix"), _compiled()
+    if method != "newton-euler":  # the default: a loop's hot path skips the check
+        _check_method(method)
+    if use_fast(fast, q, _CALL_S, _STATE_S, None if method == _NE else _why(method)):
+        rec, K = _params(machine, "mass matrix"), _kernels or _compiled()
         P = rec.P
-        M = np.empty((rec.n, rec.n))
-        if _one(K.mass_one, P, q, M):
-            return M
+        if type(q) is np.ndarray and q.ndim == 1:
+            M = np.empty((rec.n, rec.n))
+            try:
+                if K.mass_one(P, q, M):
+                    return M
+            except Exception:  # noqa: BLE001 - numba's typeof of odd input: validated below
+                pass
         return _fast_call(machine, ("q",), (q,), lambda q_, c: K.mass(P, q_, rec.g, check=c))
     b, single, N = joint_batches(machine, q=q)
     machine.require_mass_properties("mass matrix")
@@ -512,7 +478,9 @@ def mass_matrix(
     return M[0] if single else M
 
 
-def coriolis_matrix(machine: Machine, q, qd, *, method: str = "lagrange-euler") -> np.ndarray:
+def coriolis_matrix(
+    machine: Machine, q, qd, *, method: str = "lagrange-euler", fast: bool | None = None
+) -> np.ndarray:
     """Coriolis/centripetal matrix C(q, qd) (the paper's H) from the Christoffel symbols of M,
     shape (n, n) or (N, n, n) [kg m^2 / s]; C qd is the velocity torque and dM/dt - 2C is
     skew-symmetric.
@@ -527,6 +495,11 @@ def coriolis_matrix(machine: Machine, q, qd, *, method: str = "lagrange-euler") 
         Joint rates [rad/s]; a single row broadcasts against a batch.
     method : {"lagrange-euler", "paper"}
         Newton-Euler yields C qd, not the matrix, so it is not offered here.
+    fast : bool or None
+        Compiled kernel (numba): the same Christoffel symbols, from the derivatives of M's
+        traced Newton-Euler columns, compiled once per machine structure (same numbers as
+        "lagrange-euler" to ~1e-12, without SymPy). None uses it as ``inverse_dynamics`` does
+        and only for batches of ``compiled.STRUCTURED_MIN`` states or more; True requires it.
 
     Returns
     -------
@@ -534,6 +507,12 @@ def coriolis_matrix(machine: Machine, q, qd, *, method: str = "lagrange-euler") 
         C(q, qd) [kg m^2/s].
     """
     _check_method(method, ("lagrange-euler", "paper"))
+    if _use_fast_coriolis(fast, method, q):
+        rec, K = _params(machine, "coriolis matrix"), _compiled()
+        P = rec.P
+        return _fast_call(
+            machine, ("q", "qd"), (q, qd), lambda q_, qd_, c: K.coriolis(P, q_, qd_, rec.g, check=c)
+        )
     b, single, N = joint_batches(machine, q=q, qd=qd)
     machine.require_mass_properties("coriolis matrix")
     th = _theta(machine, b["q"])
@@ -544,6 +523,17 @@ def coriolis_matrix(machine: Machine, q, qd, *, method: str = "lagrange-euler") 
     return C[0] if single else C
 
 
+def _use_fast_coriolis(fast, method: str, q) -> bool:
+    """_use_fast for the Christoffel kernel (method "lagrange-euler"); fast=None only for
+    batches of STRUCTURED_MIN states or more, where its compile per structure pays."""
+    least = _STRUCTURED_MIN if _kernels is None else _kernels.STRUCTURED_MIN
+    if fast is None and batch_rows(q) < least:
+        return False
+    why = f'`fast=True` computes method "lagrange-euler"; got method {method!r}'
+    return use_fast(fast, q, _CALL_S, _STATE_S, None if method == "lagrange-euler" else why)
+
+
+@documents_fast
 def gravity_torque(
     machine: Machine,
     q,
@@ -564,26 +554,27 @@ def gravity_torque(
         Formulation (module docstring); "paper" only for the seed paper's 3-DOF machine.
     conventions : {"physical", "paper"} or Conventions
         How the equations are read (:mod:`backhoe.dynamics.conventions`).
-    fast : bool or None
-        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
-        path, to ~1e-12): None uses them when numba is installed, the method is
-        "newton-euler" and the process has either loaded them already or spent about
-        ``AUTO_SECONDS`` on the numpy path (a loop of calls, or one huge batch), so a one-off
-        call never pays their load; True requires them, False takes the numpy path.
+    {fast}
 
     Returns
     -------
     ndarray, shape (n,) or (N, n)
         G(q) [N m].
     """
-    _check_method(method)
+    if method != "newton-euler":  # the default: a loop's hot path skips the check
+        _check_method(method)
     conv = get_conventions(conventions)
-    if _use_fast(fast, method, q):
-        rec, K = _params(machine, "gravity torque"), _compiled()
-        P, g = rec.P, rec.gravity(conv)
-        G = np.empty(rec.n)
-        if _one(K.gravity_one, P, q, g, G):
-            return G
+    if use_fast(fast, q, _CALL_S, _STATE_S, None if method == _NE else _why(method)):
+        rec, K = _params(machine, "gravity torque"), _kernels or _compiled()
+        P = rec.P
+        g = rec.g if conv.gravity_sign == 1.0 else rec.gravity(conv)
+        if type(q) is np.ndarray and q.ndim == 1:
+            G = np.empty(rec.n)
+            try:
+                if K.gravity_one(P, q, g, G):
+                    return G
+            except Exception:  # noqa: BLE001 - numba's typeof of odd input: validated below
+                pass
         return _fast_call(
             machine, ("q",), (q,), lambda q_, c: K.inverse(P, q_, None, None, g, check=c)
         )
@@ -593,6 +584,7 @@ def gravity_torque(
     return G[0] if single else G
 
 
+@documents_fast
 def forward_dynamics(
     machine: Machine,
     q,
@@ -623,21 +615,17 @@ def forward_dynamics(
         Formulation (module docstring); "paper" only for the seed paper's 3-DOF machine.
     conventions : {"physical", "paper"} or Conventions
         How the equations are read (:mod:`backhoe.dynamics.conventions`).
-    fast : bool or None
-        Compiled kernels (numba, ``pip install backhoe[fast]``; same numbers as the numpy
-        path, to ~1e-12): None uses them when numba is installed, the method is
-        "newton-euler" and the process has either loaded them already or spent about
-        ``AUTO_SECONDS`` on the numpy path (a loop of calls, or one huge batch), so a one-off
-        call never pays their load; True requires them, False takes the numpy path.
+    {fast}
 
     Returns
     -------
     ndarray, shape (n,) or (N, n)
         Joint accelerations [rad/s^2].
     """
-    _check_method(method)
+    if method != "newton-euler":  # the default: a loop's hot path skips the check
+        _check_method(method)
     conv = get_conventions(conventions)
-    if _use_fast(fast, method, q):
+    if use_fast(fast, q, _CALL_S, _STATE_S, None if method == _NE else _why(method)):
         return _fast_dynamics("forward", machine, "forward dynamics", q, qd, tau, load, conv)
     b, single, N = joint_batches(machine, q=q, qd=qd, tau=tau)
     machine.require_mass_properties("forward dynamics")
