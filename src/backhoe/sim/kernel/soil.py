@@ -107,24 +107,23 @@ def terrain_height_and_slope(x, px, py):
 @jitable
 def fee_objective(beta, alpha, phi, delta, gd, c, ca, q):
     """McKyes' F / (w d) [Pa] at failure angle beta; inf where the wedge is inadmissible."""
-    ta, cad, sad, cph, sph = fee_terms(alpha, phi, delta)
-    return fee_objective_of(beta, ta, cad, sad, cph, sph, phi, gd, c, ca, q)
+    ta, cad, sad = fee_terms(alpha, delta)
+    return fee_objective_of(beta, ta, cad, sad, phi, gd, c, ca, q)
 
 
 @jitable
-def fee_terms(alpha, phi, delta):
-    """What fee_objective_of needs of the rake and the soil, the same at every beta:
-    (cot alpha, cos(alpha + delta), sin(alpha + delta), cos phi, sin phi)."""
-    return (math.cos(alpha) / math.sin(alpha), math.cos(alpha + delta), math.sin(alpha + delta),
-            math.cos(phi), math.sin(phi))  # fmt: skip
+def fee_terms(alpha, delta):
+    """What fee_objective_of needs of the rake, the same at every beta: (cot alpha,
+    cos(alpha + delta), sin(alpha + delta))."""
+    return math.cos(alpha) / math.sin(alpha), math.cos(alpha + delta), math.sin(alpha + delta)
 
 
 @jitable
-def fee_objective_of(beta, cot_a, cad, sad, cph, sph, phi, gd, c, ca, q):
-    """fee_objective from fee_terms: one cos and sin of beta, the angle sum for beta + phi."""
-    cb, sb = math.cos(beta), math.sin(beta)
-    cot_b = cb / sb
-    cot_bp = (cb * cph - sb * sph) / (sb * cph + cb * sph)
+def fee_objective_of(beta, cot_a, cad, sad, phi, gd, c, ca, q):
+    """fee_objective from fee_terms: the same operations on the same numbers, so the same
+    result to the bit (an angle sum for beta + phi would move a stalled cut's trajectory)."""
+    cot_b = math.cos(beta) / math.sin(beta)
+    cot_bp = math.cos(beta + phi) / math.sin(beta + phi)
     D = cad + sad * cot_bp
     if not D > 1e-12 or beta + phi >= math.pi:
         return math.inf
@@ -152,11 +151,11 @@ def fee_beta(alpha, phi, delta, gd, c, ca, q, warm):
     """The failure angle minimising the FEE force; `warm` the previous one or NaN."""
     h = GRID_H
     beta = math.nan
-    ta, cad, sad, cph, sph = fee_terms(alpha, phi, delta)  # hoisted out of the evaluations
+    ta, cad, sad = fee_terms(alpha, delta)  # hoisted out of the evaluations
     if math.isfinite(warm):  # bracketed around the previous angle?
-        f0 = fee_objective_of(warm, ta, cad, sad, cph, sph, phi, gd, c, ca, q)
-        fl = fee_objective_of(warm - h, ta, cad, sad, cph, sph, phi, gd, c, ca, q)
-        fh = fee_objective_of(warm + h, ta, cad, sad, cph, sph, phi, gd, c, ca, q)
+        f0 = fee_objective_of(warm, ta, cad, sad, phi, gd, c, ca, q)
+        fl = fee_objective_of(warm - h, ta, cad, sad, phi, gd, c, ca, q)
+        fh = fee_objective_of(warm + h, ta, cad, sad, phi, gd, c, ca, q)
         if (
             warm - h > 0
             and warm + h < math.pi / 2
@@ -168,7 +167,7 @@ def fee_beta(alpha, phi, delta, gd, c, ca, q, warm):
     if not math.isfinite(beta):  # the grid, as soil_force
         best, kbest = math.inf, -1
         for k in range(GRID):
-            f = fee_objective_of((k + 1) * h, ta, cad, sad, cph, sph, phi, gd, c, ca, q)
+            f = fee_objective_of((k + 1) * h, ta, cad, sad, phi, gd, c, ca, q)
             if f < best:
                 best, kbest = f, k
         if kbest < 0:
@@ -176,14 +175,14 @@ def fee_beta(alpha, phi, delta, gd, c, ca, q, warm):
         fl = math.inf
         fh = math.inf
         if kbest > 0:
-            fl = fee_objective_of(kbest * h, ta, cad, sad, cph, sph, phi, gd, c, ca, q)
+            fl = fee_objective_of(kbest * h, ta, cad, sad, phi, gd, c, ca, q)
         if kbest < GRID - 1:
-            fh = fee_objective_of((kbest + 2) * h, ta, cad, sad, cph, sph, phi, gd, c, ca, q)
+            fh = fee_objective_of((kbest + 2) * h, ta, cad, sad, phi, gd, c, ca, q)
         beta = parabola_vertex((kbest + 1) * h, h, fl, best, fh)
     for step in (h * 1e-2, h * 1e-4):
-        fl = fee_objective_of(beta - step, ta, cad, sad, cph, sph, phi, gd, c, ca, q)
-        f0 = fee_objective_of(beta, ta, cad, sad, cph, sph, phi, gd, c, ca, q)
-        fh = fee_objective_of(beta + step, ta, cad, sad, cph, sph, phi, gd, c, ca, q)
+        fl = fee_objective_of(beta - step, ta, cad, sad, phi, gd, c, ca, q)
+        f0 = fee_objective_of(beta, ta, cad, sad, phi, gd, c, ca, q)
+        fh = fee_objective_of(beta + step, ta, cad, sad, phi, gd, c, ca, q)
         beta = parabola_vertex(beta, step, fl, f0, fh)
     return beta
 
