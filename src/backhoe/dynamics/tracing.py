@@ -16,7 +16,7 @@ import numpy as np
 
 from backhoe.dynamics import newton_euler as ne
 
-__all__ = ["structure", "module_source"]
+__all__ = ["structure", "module_source", "sincos_source"]
 
 # columns of the packed array P (compiled.pack)
 _A, _D, _CA, _SA, _OFF, _M, _COM, _IN = 0, 1, 2, 3, 4, 5, 6, 9
@@ -301,6 +301,12 @@ def sincos(x):
         return -s, -c
     return -c, s
 """
+
+def sincos_source(decorator: str = "_jit") -> str:
+    """The source of ``sincos(x) -> (sin x, cos x)`` (fdlibm, above) under ``@{decorator}``, a
+    jit the generated module defines. Compile it without reassoc (see _HEAD)."""
+    return _SINCOS.replace("@_jit", f"@{decorator}", 1)
+
 
 #: fast-math flags of the generated row loops (numba's fastmath= set)
 FASTMATH = frozenset({"contract", "nsz", "arcp"})

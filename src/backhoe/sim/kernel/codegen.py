@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from backhoe.dynamics import cache, lagrange
+from backhoe.dynamics import cache, lagrange, tracing
 from backhoe.model import constants
 from backhoe.sim.kernel import arms, hydraulic
 from backhoe.sim.kernel import soil as kernel_soil
@@ -77,6 +77,7 @@ _DEPENDS = (
         _HERE / "arms.py",
         _HERE / "hydraulic.py",
         lagrange.__file__,
+        tracing.__file__,  # sincos_source
         soil_models.__file__,
         soil_interaction.__file__,
         constants.__file__,
@@ -162,13 +163,9 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
             emit(ind, f"C{j}, S{j} = turned(K{j}, Z{j}, {d.format(j=j)}, {p.format(j=j)} + off{j})")
 
     def trig(ind, p):
-        """C{j}, S{j}: cos and sin of the DH angles p{j} + off{j}."""
+        """C{j}, S{j}: cos and sin of the DH angles p{j} + off{j}, from one range reduction."""
         for j in J:
-            emit(
-                ind,
-                f"C{j} = cos({p.format(j=j)} + off{j})",
-                f"S{j} = sin({p.format(j=j)} + off{j})",
-            )
+            emit(ind, f"S{j}, C{j} = sincos({p.format(j=j)} + off{j})")
 
     def applied(ind, p, record):
         """t{j} from the command u{j} after the relief-pressure limits, at the angles p{j}. The
@@ -420,7 +417,10 @@ def _module_source(plant, model, unit, on_disk: bool) -> str:
         "from backhoe.sim.kernel.arms import moment_arms_cs as arms_cs\n"
         "from backhoe.sim.kernel.soil import soil_on_tip_cs, tip_force_torques_cs\n\n"
         # fastmath without its no-NaN/no-Inf assumptions: the loop tests isfinite
-        f"_jit = njit(cache={on_disk}, error_model='numpy', nogil=True, fastmath={_FASTMATH!r}, _nrt=False)",
+        f"_jit = njit(cache={on_disk}, error_model='numpy', nogil=True, fastmath={_FASTMATH!r}, _nrt=False)\n"
+        # sincos without reassoc, which would fold its two-term pi/2 (its flags survive inlining)
+        f"_sjit = njit(cache={on_disk}, error_model='numpy', nogil=True, "
+        f"fastmath={set(tracing.FASTMATH)!r}, _nrt=False)",
     ]
     if model is None:
         parts += _closed_forms(plant, "dyn_plant", "grav_model")
@@ -434,6 +434,7 @@ def _module_source(plant, model, unit, on_disk: bool) -> str:
                     if m is not None]  # fmt: skip
     model_cs = model is None or same_offsets[0]
     unit_cs = unit is None or same_offsets[-1]
+    parts.append(tracing.sincos_source("_sjit").strip())
     parts.append(_TURNED.strip())
     parts.append(_kernel_source(plant.n, unit is not None, model_cs, unit_cs))
     return "\n\n\n".join(parts) + "\n"
@@ -447,7 +448,7 @@ _FASTMATH = {"contract", "reassoc", "arcp", "nsz"}
 
 # (cos, sin) of a + d from c = cos a, s = sin a and d: two terms of the angle sum with the
 # Taylor series of cos d and sin d (truncation below 1e-21 for |d| < 0.05 rad), about a third of
-# a libm sin and cos; the angle a + d itself for larger d. The stages of a step turn the angles
+# a libm sin and cos; sincos of the angle a + d itself for larger d. The stages of a step turn the angles
 # by h/2 qd or h qd, which is small at the usual steps.
 _TURNED = """
 @_jit
@@ -458,7 +459,8 @@ def turned(c, s, d, x):
         cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (
             1.0 - d2 / 90.0))))
         return c * cd - s * sd, s * cd + c * sd
-    return cos(x), sin(x)
+    s, c = sincos(x)
+    return c, s
 """
 
 
