@@ -17,7 +17,7 @@ from backhoe.hydraulics.api import cylinder_jacobian, joint_limits
 from backhoe.sim.kernel.soil import jitable
 
 __all__ = ["moment_arms", "moment_arms_cs", "cylinder_state", "cylinder_state_cs", "geometry",
-           "arm_min"]  # fmt: skip
+           "arm_min", "arm_slope"]  # fmt: skip
 
 
 @jitable
@@ -103,19 +103,28 @@ def geometry(machine) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=16)
-def _arm_min_for(key, machine):
+def _arm_bounds_for(key, machine):
     lim = joint_limits(machine)
     k = machine.n - 3
-    out = np.empty(3)
-    for c in range(3):
+    low, slope = np.empty(3), np.empty(3)
+    for c in range(3):  # cylinder c's arm depends on joint k + c alone
         Q = np.tile(lim.mean(axis=1), (4001, 1))
         Q[:, k + c] = np.linspace(lim[k + c, 0], lim[k + c, 1], 4001)
-        out[c] = np.abs(cylinder_jacobian(machine, Q)[:, c, k + c]).min()
+        arm = cylinder_jacobian(machine, Q)[:, c, k + c]
+        low[c] = np.abs(arm).min()
+        slope[c] = np.abs(np.diff(arm) / np.diff(Q[:, k + c])).max()
     # a margin for the moment arm between samples and for poses a little past the ends
-    return 0.5 * out
+    return 0.5 * low, 2.0 * slope
 
 
 def arm_min(machine) -> np.ndarray:
     """(3,) [m/rad] half the smallest |ds/dtheta| of each cylinder over its joint's range: below
     capacity times this, no cylinder can saturate (the kernel skips the limits)."""
-    return _arm_min_for(machine.parameter_key(), machine)
+    return _arm_bounds_for(machine.parameter_key(), machine)[0]
+
+
+def arm_slope(machine) -> np.ndarray:
+    """(3,) [m/rad^2] twice the largest |d(ds/dtheta)/dtheta| of each cylinder over its joint's
+    range (sampled as arm_min): the arm at theta + d is at least |arm(theta)| - this * |d|, which
+    lets the kernel skip the limits within a step from the arm at the step's start."""
+    return _arm_bounds_for(machine.parameter_key(), machine)[1]

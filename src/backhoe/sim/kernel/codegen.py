@@ -56,7 +56,8 @@ __all__ = [
 #: the jitted entry's inputs (one record instead of ~45 positional arguments)
 KernelArgs = namedtuple(
     "KernelArgs",
-    "same euler q_0 qd_0 T qref qdref qddref kp kd law off g geo arm_min push pull limits stops lo hi"
+    "same euler q_0 qd_0 T qref qdref qddref kp kd law off g geo arm_min arm_slope push pull limits"
+    " stops lo hi"
     " sk sc visc coul eps la loads FL P px py capacity density pay_0 DF tol keep",
 )
 #: its outputs, filled in place; an output left out of the recording (``keep`` 0) is one row,
@@ -169,13 +170,16 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
 
     def applied(ind, p, record):
         """t{j} from the command u{j} after the relief-pressure limits, at the angles p{j}. The
-        moment arms are computed only when recording or when a limit may act: below capacity *
-        (the smallest |ds/dq| over the stroke range) no cylinder can saturate."""
+        moment arms are computed when recording (stage 1, at the step's angles q{j}) or when a
+        limit may act: no cylinder saturates while |u| < min(push, pull) capacity * a lower
+        bound of |ds/dq| at p{j}, the larger of am (over the whole stroke range) and the arm at
+        q{j} less arm_slope * |p{j} - q{j}|."""
         emit(ind, *(f"t{j} = u{j}" for j in J))
         if record:
             emit(ind, "if True:")
         else:
-            may = " or ".join(f"u{k + c} > pu{c} * am{c} or -u{k + c} > pl{c} * am{c}" for c in C3)
+            may = " or ".join(f"cu{c} > max(am{c}, ad{c} - sl{c} * abs({p.format(j=k + c)} - "
+                              f"q{k + c}))" for c in C3)  # fmt: skip
             emit(ind, f"if limits and ({may}):")
         emit(ind + 1, f"ds0, ds1, ds2 = arms_cs({names('C{j}, S{j}', range(k, n))}, geo)")
         for c in C3:
@@ -183,7 +187,8 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
             emit(ind + 1, "if limits:", f"    w{c} = min(max(w{c}, -pl{c}), pu{c})")
             emit(ind + 1, f"t{k + c} = w{c} * ds{c}")
             if record:
-                emit(ind + 1, f"f{c} = w{c}")
+                emit(ind + 1, f"f{c} = w{c}", f"ad{c} = abs(ds{c})",
+                     f"cu{c} = abs(u{k + c}) * icp{c}")  # fmt: skip
 
     def accel(ind, p, v, a, s):
         """a{j} = qdd at the state (p{j}, v{j}) under the torques t{j} in Runge-Kutta stage s
@@ -263,8 +268,10 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
                       ("sk", "sk"), ("sc", "sc"), ("visc", "visc"), ("coul", "coul"),
                       ("q", "q_0"), ("v", "qd_0")):  # fmt: skip
         emit(1, f"{names(name + '{j}')} = {names(arr + '[{j}]')}")
-    for name, arr in (("pu", "push"), ("pl", "pull"), ("am", "arm_min"), ("la", "la")):
+    for name, arr in (("pu", "push"), ("pl", "pull"), ("am", "arm_min"), ("sl", "arm_slope"),
+                      ("la", "la")):  # fmt: skip
         emit(1, f"{names(name + '{j}', C3)} = {names(arr + '[{j}]', C3)}")
+    emit(1, *(f"icp{c} = 1.0 / min(pu{c}, pl{c})" for c in C3))
     emit(1, "f0 = f1 = f2 = 0.0", "pay = pay_0", "mob = 0.0", "warm = np.nan", "dumped = 0.0")
     emit(1, *(f"k{x} = keep[{c}]" for c, x in enumerate(RECORDED)))
     # the outcome statistics, accumulated over the samples (stats_layout)
@@ -574,15 +581,16 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
         soil = dict(P=np.zeros(kernel_soil._SIZE), px=np.zeros(1), py=np.zeros(1),
                     capacity=0.0, density=0.0)  # fmt: skip
     f = np.asarray
-    geo, arm_min, push, pull = by_identity(_CYLINDERS, (machine,), None, lambda: (
-        arms.geometry(machine), arms.arm_min(machine),
+    geo, arm_min, arm_slope, push, pull = by_identity(_CYLINDERS, (machine,), None, lambda: (
+        arms.geometry(machine), arms.arm_min(machine), arms.arm_slope(machine),
         np.array([c.push_capacity for c in hyd.cylinders]),
         np.array([c.pull_capacity for c in hyd.cylinders])))  # fmt: skip
     args = KernelArgs(
         same=same, euler=bool(euler), q_0=np.array(q0, float), qd_0=np.array(qd0, float), T=ref.t, qref=ref.q,
         qdref=ref.qd, qddref=ref.qdd, kp=f(kp, float), kd=f(kd, float),
         law=0 if law == "computed-torque" else 1, off=f(machine.theta_offset, float),
-        g=f(machine.gravity, float), geo=geo, arm_min=arm_min, push=push, pull=pull,
+        g=f(machine.gravity, float), geo=geo, arm_min=arm_min,
+        arm_slope=arm_slope, push=push, pull=pull,
         limits=bool(force_limits), stops=bool(end_stops), lo=f(lo, float), hi=f(hi, float),
         sk=f(stop_k, float), sc=f(stop_c, float), visc=f(machine.friction_viscous, float),
         coul=f(machine.friction_coulomb, float), eps=1e-3, la=f(machine.a[n - 3:], float),
