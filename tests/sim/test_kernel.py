@@ -246,6 +246,25 @@ def test_moment_arms_equal_cylinder_jacobian(name, request, rng):
     assert np.all(np.abs(want) > arms.arm_min(m))  # arm_min is below every sampled arm
 
 
+@pytest.mark.parametrize("name", ["mini", "swing"])
+def test_arm_slope_bounds_the_arm_within_a_step(name, request, rng):
+    """Within a step the kernel skips the force limits while |u| < capacity * (|arm(q)| -
+    arm_slope |x - q|) at a stage's angles x, so that must bound the arm: here for turns of up to
+    0.05 rad (50 rad/s at 1 ms) from poses over the joint ranges, by cylinder_jacobian."""
+    m = request.getfixturevalue(name)
+    lim = backhoe.joint_limits(m)
+    k = m.n - 3
+    q = lim[:, 0] + rng.random((4000, m.n)) * (lim[:, 1] - lim[:, 0])
+    x = np.clip(q + rng.uniform(-0.05, 0.05, q.shape), lim[:, 0], lim[:, 1])
+
+    def arm(p):
+        return np.stack([cylinder_jacobian(m, p)[:, c, k + c] for c in range(3)], axis=1)
+
+    bound = np.abs(arm(q)) - arms.arm_slope(m) * np.abs(x - q)[:, k:]
+    assert np.all(np.abs(arm(x)) >= bound)
+    assert np.any(bound > arms.arm_min(m))  # tighter than the stroke range's smallest arm
+
+
 # --------------------------------------------------------------------------------------------
 # the on-disk cache
 # --------------------------------------------------------------------------------------------

@@ -302,6 +302,7 @@ def sincos(x):
     return -c, s
 """
 
+
 def sincos_source(decorator: str = "_jit") -> str:
     """The source of ``sincos(x) -> (sin x, cos x)`` (fdlibm, above) under ``@{decorator}``, a
     jit the generated module defines. Compile it without reassoc (see _HEAD)."""
