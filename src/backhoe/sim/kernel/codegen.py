@@ -460,8 +460,12 @@ _FASTMATH = {"contract", "reassoc", "arcp", "nsz"}
 _TURNED = """
 @_jit
 def turned(c, s, d, x):
+    d2 = d * d
+    if d2 < 6e-5:  # |d| < 0.0077 rad: fewer terms, truncation below 2e-17 of sin d, 4e-22 of cos d
+        sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0))
+        cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0))
+        return c * cd - s * sd, s * cd + c * sd
     if abs(d) < 0.05:
-        d2 = d * d
         sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))))
         cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (
             1.0 - d2 / 90.0))))
