@@ -169,26 +169,27 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
             emit(ind, f"S{j}, C{j} = sincos({p.format(j=j)} + off{j})")
 
     def applied(ind, p, record):
-        """t{j} from the command u{j} after the relief-pressure limits, at the angles p{j}. The
-        moment arms are computed when recording (stage 1, at the step's angles q{j}) or when a
-        limit may act: no cylinder saturates while |u| < min(push, pull) capacity * a lower
-        bound of |ds/dq| at p{j}, the larger of am (over the whole stroke range) and the arm at
-        q{j} less arm_slope * |p{j} - q{j}|."""
+        """t{j} from the command u{j} after the relief-pressure limits, at the angles p{j}. No
+        cylinder saturates while |u| < min(push, pull) capacity * a lower bound of |ds/dq| at
+        p{j}: the larger of am (over the whole stroke range) and the arms ad{c} last computed
+        (at the angles qa{c}) less arm_slope * |p{j} - qa{c}|. The arms are computed where that
+        bound does not hold and, at stage 1 (`record`, the step's angles), also whenever the
+        cylinder forces f{c} are recorded or the limits are off (the outcomes count f{c}).
+        t{j} = u{j} unless a force is clipped (the numpy path's u / ds * ds differs by rounding),
+        so that whether the arms were computed does not move the numbers."""
         emit(ind, *(f"t{j} = u{j}" for j in J))
         if record:
-            emit(ind, "if True:")
-        else:
-            may = " or ".join(f"cu{c} > max(am{c}, ad{c} - sl{c} * abs({p.format(j=k + c)} - "
-                              f"q{k + c}))" for c in C3)  # fmt: skip
-            emit(ind, f"if limits and ({may}):")
+            emit(ind, *(f"cu{c} = abs(u{k + c}) * icp{c}" for c in C3))
+        may = " or ".join(f"cu{c} > max(am{c}, ad{c} - sl{c} * abs({p.format(j=k + c)} - qa{c}))"
+                          for c in C3)  # fmt: skip
+        emit(ind, f"if kF or not limits or {may}:" if record else f"if limits and ({may}):")
         emit(ind + 1, f"ds0, ds1, ds2 = arms_cs({names('C{j}, S{j}', range(k, n))}, geo)")
         for c in C3:
             emit(ind + 1, f"w{c} = u{k + c} / ds{c}")
-            emit(ind + 1, "if limits:", f"    w{c} = min(max(w{c}, -pl{c}), pu{c})")
-            emit(ind + 1, f"t{k + c} = w{c} * ds{c}")
+            emit(ind + 1, f"if limits and (w{c} > pu{c} or w{c} < -pl{c}):",
+                 f"    w{c} = min(max(w{c}, -pl{c}), pu{c})", f"    t{k + c} = w{c} * ds{c}")  # fmt: skip
             if record:
-                emit(ind + 1, f"f{c} = w{c}", f"ad{c} = abs(ds{c})",
-                     f"cu{c} = abs(u{k + c}) * icp{c}")  # fmt: skip
+                emit(ind + 1, f"f{c} = w{c}", f"ad{c} = abs(ds{c})", f"qa{c} = {p.format(j=k + c)}")
 
     def accel(ind, p, v, a, s):
         """a{j} = qdd at the state (p{j}, v{j}) under the torques t{j} in Runge-Kutta stage s
@@ -272,6 +273,7 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
                       ("la", "la")):  # fmt: skip
         emit(1, f"{names(name + '{j}', C3)} = {names(arr + '[{j}]', C3)}")
     emit(1, *(f"icp{c} = 1.0 / min(pu{c}, pl{c})" for c in C3))
+    emit(1, *(f"ad{c}, qa{c} = 0.0, q{k + c}" for c in C3))  # no arm computed yet
     emit(1, "f0 = f1 = f2 = 0.0", "pay = pay_0", "mob = 0.0", "warm = np.nan", "dumped = 0.0")
     emit(1, *(f"k{x} = keep[{c}]" for c, x in enumerate(RECORDED)))
     # the outcome statistics, accumulated over the samples (stats_layout)
