@@ -10,7 +10,7 @@ Per call: each stage of ``simulate(machine, cycle, dt=dt, cycle_loads=False, fas
 on its own, best of --repeats (CPU time of this thread, ``time.thread_time``, which leaves out
 the time other jobs on the shared machine hold the core). Per step: the generated module's
 closed forms (``dyn_plant_cs``: M and C qd + G from the cosines and sines), the moment arms
-(``arms_cs``), a libm sin and cos, the angle-sum turn of the later Runge-Kutta stages
+(``arms_cs``), a libm sin and cos against the kernel's ``sincos``, the angle-sum turn of the later Runge-Kutta stages
 (``turned``), each in a compiled loop of 1e6 calls, times how often a step calls it.
 """
 
@@ -76,7 +76,7 @@ def per_call(machine, cycle, dt, integrator, repeats):
 def per_step(machine, repeats):
     """Rows (part, ns per call) of the kernel's parts in compiled loops of 1e6 calls."""
     mod = sys.modules[codegen.build(machine).kernel.py_func.__module__]
-    dyn, arms, turned = mod.dyn_plant_cs, mod.arms_cs, mod.turned
+    dyn, arms, turned, sincos = mod.dyn_plant_cs, mod.arms_cs, mod.turned, mod.sincos
     geo = codegen.arms.geometry(machine)
     jit = numba.njit(nogil=True, error_model="numpy")
 
@@ -95,6 +95,14 @@ def per_step(machine, repeats):
         for i in range(n):
             x = 0.1 + i * 1e-7
             acc += np.cos(x) + np.sin(x)
+        return acc
+
+    @jit
+    def loop_sincos(n):
+        acc = 0.0
+        for i in range(n):
+            s, c = sincos(0.1 + i * 1e-7)
+            acc += c + s
         return acc
 
     @jit
@@ -118,7 +126,8 @@ def per_step(machine, repeats):
     n = 1_000_000
     rows = []
     for label, f, args in (
-        ("libm cos + sin of one angle", loop_trig, ()),
+        ("libm cos + sin of one angle (before; for comparison)", loop_trig, ()),
+        ("sincos of one angle (one range reduction, the kernel's)", loop_sincos, ()),
         ("closed forms M, C qd + G from cos/sin (dyn_plant_cs)", loop_dyn, ()),
         ("the angle-sum turn of one angle (turned)", loop_turned, ()),
         ("moment arms of the three cylinders (arms_cs)", loop_arms, (geo,)),
@@ -153,12 +162,15 @@ def main(argv=None) -> int:
         print(f"end to end: {T / (total / 1e3):.0f}x real time\n")
     print("per step, the kernel's parts (compiled loops of 1e6 calls)")
     print("| part | ns/call | calls per RK4 step | calls per Euler step |\n|---|---:|---:|---:|")
-    counts = {"libm": ("n", "n"), "closed": ("4", "1"), "turn": ("3 n", "0"),
+    counts = {"libm": ("0", "0"), "sincos": ("n", "n"), "closed": ("4", "1"), "turn": ("3 n", "0"),
               "moment": ("1", "1")}  # fmt: skip
     for label, ns in per_step(m, max(3, args.repeats // 4)):
         rk4, euler = next(v for k, v in counts.items() if label.startswith(k) or k in label)
         print(f"| {label} | {ns:.1f} | {rk4} | {euler} |")
-    print(f"\n(n = {m.n} joints; the arms at stages 2-4 only when a force limit may act)")
+    print(
+        f"\n(n = {m.n} joints; the arms at stage 1 when the cylinder forces are recorded, "
+        "else only when a force limit may act)"
+    )
     return 0
 
 
