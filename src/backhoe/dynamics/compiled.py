@@ -14,7 +14,8 @@ file, or its per-user folder when that is not writable), so a second process doe
 Batches of ``PARALLEL_MIN`` states or more run on all cores (``prange`` over chunks); from
 ``STRUCTURED_MIN`` states on, and for :func:`coriolis` at every size, the straight-line code of
 the machine's structure runs instead (:mod:`backhoe.dynamics.tracing`: the tip load as a force
-on the last link, the input check in the same loop).
+on the last link, the input check in the same loop; forward dynamics solves by L D L^T with the
+structural zeros of M skipped).
 """
 
 from __future__ import annotations
