@@ -325,3 +325,37 @@ def test_positioned_rating_uses_the_largest_cylinder_moment(mini):
         Q[:, 2] = np.linspace(*lim[2], 2001)
         arm = np.abs(backhoe.cylinder_jacobian(mini, Q)[:, 2, 2])
         assert abs(backhoe.cylinder_jacobian(mini, pos.q)[2, 2]) >= arm.max() * (1 - 1e-9)
+
+
+def _short_links(name):
+    """The synthetic linkage with side and connecting links of 0.12 m: it assembles over the
+    bucket's joint range but not over about 30 % of the full turn."""
+    data = preset_data(name, hydraulics="synthetic")
+    data["hydraulics"]["linkage"].update(side_link_length=0.12, connecting_link_length=0.12)
+    return backhoe.machine_from_dict(data, source="short links")
+
+
+@pytest.mark.parametrize("which", ["synthetic", "preset", "short-links"])
+def test_one_pose_is_the_batch_row_bit_for_bit(hm, which, rng):
+    # one pose takes the float path (geometry.cylinder_kinematics_one), a batch numpy's arrays:
+    # the same operations in the same order, so the same numbers exactly; poses over the joint
+    # ranges and far outside them (angles to +-4 pi; with short links the four-bar then often
+    # cannot assemble: both paths raise the same error)
+    m = {"synthetic": lambda: hm, "preset": lambda: backhoe.load_machine(hm.name),
+         "short-links": lambda: _short_links(hm.name)}[which]()  # fmt: skip
+    q = np.vstack([poses(m, rng, 100), rng.uniform(-4 * np.pi, 4 * np.pi, (100, m.n))])
+    refused = 0
+    for fn in (backhoe.cylinder_lengths, backhoe.cylinder_jacobian):
+        for row in q:
+            try:
+                want = fn(m, np.stack([row, row]), fast=False)[0]
+            except backhoe.InputError as e:
+                with pytest.raises(backhoe.InputError, match="cannot assemble") as got:
+                    fn(m, row, fast=False)
+                assert str(got.value).split(": ")[-1] == str(e).split(": ")[-1]
+                refused += 1
+                continue
+            got = fn(m, row, fast=False)
+            assert got.shape == want.shape and np.array_equal(got, want)
+            assert np.array_equal(fn(m, row.tolist(), fast=False), want)
+    assert (refused > 0) == (which == "short-links")

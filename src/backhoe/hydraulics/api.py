@@ -13,6 +13,7 @@ Flow is the supply flow into the growing chamber: count A_cap ds/dt when extendi
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,7 +30,12 @@ from backhoe.batching import (
     use_fast,
 )
 from backhoe.errors import InputError
-from backhoe.hydraulics.geometry import cylinder_kinematics, thetas_from_lengths
+from backhoe.hydraulics.geometry import (
+    cylinder_constants,
+    cylinder_kinematics,
+    cylinder_kinematics_one,
+    thetas_from_lengths,
+)
 
 __all__ = [
     "cylinder_lengths",
@@ -104,6 +110,27 @@ def _kin(machine, q):
     return s, ds, dds
 
 
+def _one_constants(machine):
+    machine.require_hydraulics()
+    return cylinder_constants(machine).tolist(), machine.theta_offset[machine.n - 3 :].tolist()
+
+
+_constants = PerMachine(_one_constants)  # machine -> (cylinder constants, planar offsets)
+
+
+def _kin_one(machine, q):
+    """(s, ds, dds) of one validated pose q (n,) on floats (lists of 3), the numbers of
+    :func:`_kin` (geometry.cylinder_kinematics_one); None where :func:`_kin` must run (it
+    raises there: a pose where the four-bar cannot assemble)."""
+    geo, offsets = _constants(machine)
+    row = q.tolist()[machine.n - 3 :]
+    try:
+        kin = cylinder_kinematics_one(geo, [x + o for x, o in zip(row, offsets, strict=True)])
+    except ZeroDivisionError:
+        return None
+    return kin if all(math.isfinite(x) for x in kin[0]) else None
+
+
 def _out(x, single):
     return x[0] if single else x
 
@@ -130,6 +157,9 @@ def cylinder_lengths(machine, q, *, fast: bool | None = None) -> np.ndarray:
         if out is not None:
             return out
     b, single, _ = joint_batches(machine, q=q)
+    kin = _kin_one(machine, b["q"][0]) if single else None
+    if kin is not None:  # one pose: the same numbers on floats, without numpy's per-call cost
+        return np.array(kin[0])
     return _out(_kin(machine, b["q"])[0], single)
 
 
@@ -157,8 +187,13 @@ def cylinder_jacobian(machine, q, *, fast: bool | None = None) -> np.ndarray:
         if out is not None:
             return out
     b, single, N = joint_batches(machine, q=q)
-    _, ds, _ = _kin(machine, b["q"])
     k = machine.n - 3
+    kin = _kin_one(machine, b["q"][0]) if single else None
+    if kin is not None:  # one pose, as in cylinder_lengths
+        J = np.zeros((3, machine.n))
+        J[(0, 1, 2), (k, k + 1, k + 2)] = kin[1]
+        return J
+    _, ds, _ = _kin(machine, b["q"])
     J = np.zeros((N, 3, machine.n))
     for c in range(3):
         J[:, c, k + c] = ds[:, c]

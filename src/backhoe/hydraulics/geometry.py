@@ -19,9 +19,17 @@ For a cylinder with ends P (moving) and F (fixed), ``e = (P - F)/s``::
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["cylinder_kinematics", "four_bar_joint", "thetas_from_lengths", "cylinder_constants"]
+__all__ = [
+    "cylinder_kinematics",
+    "cylinder_kinematics_one",
+    "four_bar_joint",
+    "thetas_from_lengths",
+    "cylinder_constants",
+]
 
 
 def _perp(v):
@@ -123,6 +131,60 @@ def cylinder_kinematics(machine, q):
         e = r / s[:, j, None]
         ds[:, j] = _dot(e, v)
         dds[:, j] = (_dot(v, v) - ds[:, j] ** 2) / s[:, j] + _dot(e, acc)
+    return s, ds, dds
+
+
+def _four_bar_one(geo, c, s):
+    """four_bar_joint on floats: K, Kd, Kdd (x, y each) in the arm frame at the bucket joint's
+    cos and sin; the same operations in the same order (NaN where it cannot assemble)."""
+    (w0, w1, sign, _), (ax, ay, ls, lc) = geo[2], geo[3]
+    cx, cy = c * w0 - s * w1, s * w0 + c * w1
+    cdx, cdy = -cy, cx  # Cd = perp(C); Cdd = -C
+    ux, uy = cx - ax, cy - ay  # circle_intersection(A, ls, C, lc, sign)
+    d = math.sqrt(ux * ux + uy * uy)
+    a = (ls * ls - lc * lc + d * d) / (2 * d)
+    h2 = ls * ls - a * a
+    h = math.sqrt(max(h2, 0.0)) if h2 >= -1e-12 * ls * ls else math.nan
+    ux, uy = ux / d, uy / d
+    sh = sign * h
+    kx, ky = ax + a * ux + sh * -uy, ay + a * uy + sh * ux
+    r1x, r1y, r2x, r2y = kx - ax, ky - ay, kx - cx, ky - cy
+    det = r1x * r2y - r1y * r2x
+    rhs2 = r2x * cdx + r2y * cdy
+    kdx, kdy = -r1y * rhs2 / det, r1x * rhs2 / det
+    b1 = -(kdx * kdx + kdy * kdy)
+    rx, ry = kdx - cdx, kdy - cdy
+    b2 = -(rx * rx + ry * ry) + (r2x * -cx + r2y * -cy)
+    kddx, kddy = (r2y * b1 - r1y * b2) / det, (-r2x * b1 + r1x * b2) / det
+    return kx, ky, kdx, kdy, kddx, kddy
+
+
+def cylinder_kinematics_one(geo, theta):
+    """cylinder_kinematics of one pose on floats (no numpy arrays: a caller's own loop).
+
+    geo : ``cylinder_constants(machine).tolist()``; theta : the three planar joints' DH angles
+    [rad] (q + theta_offset). Returns (s, ds, dds), each a list of 3 floats (boom, arm, bucket)
+    [m, m/rad, m/rad^2], NaN where the four-bar cannot assemble: the numbers of
+    :func:`cylinder_kinematics` bit for bit (the same operations in the same order, numpy's
+    cos and sin). A zero distance raises ZeroDivisionError (numpy's path gives inf or NaN there).
+    """
+    s, ds, dds = [], [], []
+    for j in range(3):
+        c, sn = float(np.cos(theta[j])), float(np.sin(theta[j]))
+        if j < 2:
+            w0, w1, fx, fy = geo[j]
+            px, py = c * w0 - sn * w1, sn * w0 + c * w1
+            vx, vy, ax, ay = -py, px, -px, -py
+        else:
+            px, py, vx, vy, ax, ay = _four_bar_one(geo, c, sn)
+            fx, fy = geo[2][3], geo[4][0]
+        rx, ry = px - fx, py - fy
+        L = math.sqrt(rx * rx + ry * ry)
+        ex, ey = rx / L, ry / L
+        d1 = ex * vx + ey * vy
+        s.append(L)
+        ds.append(d1)
+        dds.append(((vx * vx + vy * vy) - d1 * d1) / L + (ex * ax + ey * ay))
     return s, ds, dds
 
 
