@@ -196,7 +196,7 @@ def _coriolis(tape, joints, n) -> list[str]:
     qd_k / 2, with M's columns traced as unit accelerations and differentiated forward."""
     cols = [_trace(tape, joints, n, False, None, None, unit=j, dual=True) for j in range(n)]
     d = [[_parts(cols[j][i], n)[1] for j in range(n)] for i in range(n)]  # d[i][j][k]: raw M
-    # dM[k][i][j] = d(M_ij)/dq_k of the symmetrised M (as the kinds "mass" and "forward")
+    # dM[k][i][j] = d(M_ij)/dq_k of the symmetrised M (as the kind "mass")
     dM = [[[ne._mul(0.5, ne._add(d[i][j][k], d[j][i][k])) for j in range(n)] for i in range(n)]
           for k in range(n)]  # fmt: skip
     v = [_Sym(tape, f"v{k}") for k in range(n)]
@@ -236,10 +236,10 @@ def _body(structure_, kind: str) -> tuple[list[str], list[str]]:
         ]
         outs = [f"out[r, {i}, {j}] = {M[i][j]}" for i in range(n) for j in range(n)]
         return tape.lines, outs
-    # the lower triangle of the symmetrised M (0.5 (t + t) is t exactly); structural zeros stay
-    # 0.0, so the solve below skips them (a swing joint's row of a planar arm, for one)
-    M = [[cols[i][i] if i == j else ne._mul(0.5, ne._add(cols[j][i], cols[i][j]))
-          for j in range(i + 1)] for i in range(n)]  # fmt: skip
+    # M's lower triangle from the columns' lower parts (M_ij, i >= j, of column j: its
+    # recursion need not reach links below j); the numpy path's symmetrised M differs from it by
+    # rounding only. Structural zeros stay 0.0, so the solve skips them (a swing joint's row)
+    M = [[cols[j][i] for j in range(i + 1)] for i in range(n)]
     bias = _trace(tape, joints, n, True, False, grav, load_from=load_from)
     b = [ne._sub(_Sym(tape, f"a{j}"), bias[j]) for j in range(n)]
     x = _ldlt_solve(tape, M, b)

@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from backhoe.hydraulics.api import cylinder_jacobian, joint_limits
+from backhoe.hydraulics.geometry import cylinder_constants
 from backhoe.sim.kernel.soil import jitable
 
 __all__ = ["moment_arms", "moment_arms_cs", "cylinder_state", "cylinder_state_cs", "geometry",
@@ -84,22 +85,9 @@ def moment_arms_cs(ca, sa, cb, sb, cc, sc, geo):
 
 def geometry(machine) -> np.ndarray:
     """(5, 4) the constants of moment_arms [m; the four-bar's assembly sign]: per cylinder the
-    moving end in the child's frame shifted by the child's DH a, and the fixed end."""
-    hyd = machine.hydraulics
-    k = machine.n - 3
-    geo = np.zeros((5, 4))
-    for j, (parent, child) in enumerate((("base", "boom"), ("boom", "arm"))):
-        cyl = hyd.cylinders[j]
-        ends = {cyl.cap_body: cyl.cap_point, cyl.rod_body: cyl.rod_point}
-        geo[j, :2] = np.asarray(ends[child]) + [machine.a[k + j], 0.0]
-        geo[j, 2:] = ends[parent]
-    fb = hyd.linkage
-    cyl = hyd.cylinders[2]
-    fixed = cyl.cap_point if cyl.cap_body == "arm" else cyl.rod_point
-    geo[2, :2] = np.asarray(fb.bucket_pin) + [machine.a[-1], 0.0]
-    geo[2, 2], geo[2, 3], geo[4, 0] = fb.assembly, fixed[0], fixed[1]
-    geo[3] = [fb.side_pivot[0], fb.side_pivot[1], fb.side_length, fb.connecting_length]
-    return geo
+    moving end in the child's frame shifted by the child's DH a, and the fixed end
+    (:func:`backhoe.hydraulics.geometry.cylinder_constants`, the one packing)."""
+    return cylinder_constants(machine)
 
 
 @functools.lru_cache(maxsize=16)
