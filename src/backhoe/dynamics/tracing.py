@@ -16,7 +16,7 @@ import numpy as np
 
 from backhoe.dynamics import newton_euler as ne
 
-__all__ = ["structure", "module_source"]
+__all__ = ["structure", "module_source", "closed_form_lines"]
 
 # columns of the packed array P (compiled.pack)
 _A, _D, _CA, _SA, _OFF, _M, _COM, _IN = 0, 1, 2, 3, 4, 5, 6, 9
@@ -188,6 +188,56 @@ def _trace(tape, joints, n, qd, qdd, gravity, unit=None, dual=False, load_from=N
             th = q[:, j] + jt.offset if jt.offset else q[:, j]
             tip = jt.to_local(np.cos(th), np.sin(th), tip)
     return ne._rnea_chunk(joints, q, v, a, vd0, tip)
+
+
+class _Given:
+    """Joint j's angle when its cosine and sine (the DH offset added) are inputs c{j}, s{j}:
+    the recursion's ``q + offset`` is the same angle, and its cos / sin name those inputs."""
+
+    def __init__(self, tape: _Tape, j: int):
+        self.c, self.s = _Sym(tape, f"c{j}"), _Sym(tape, f"s{j}")
+
+    def __add__(self, offset):
+        return self
+
+    def cos(self):
+        return self.c
+
+    def sin(self):
+        return self.s
+
+
+def closed_form_lines(machine, name: str, kind: str) -> list[str]:
+    """Source lines of a scalar function of one state of `machine` with its numbers folded in
+    as constants, by the traced recursion (straight-line code, exact zeros and ones pruned).
+    kind "dynamics": ``def {name}(c0, s0, .., d0, .., gx, gy, gz)`` -> the tuple (M row-major,
+    C qd + G); kind "gravity": ``def {name}(c0, s0, .., gx, gy, gz)`` -> G. c{j}, s{j}: cos
+    and sin of the DH angle q{j} + theta_offset[j]; d{j}: qd [rad/s]; gx, gy, gz: gravity in
+    the base frame [m/s^2]; M [kg m^2], C qd + G [N m]. M's entry (i, j), i >= j, is row i of
+    the column traced with a unit acceleration of joint j (the upper triangle mirrors it);
+    C qd + G is one pass with qdd = 0."""
+    n = machine.n
+    tape = _Tape()
+    joints = [ne._Joint(machine, i) for i in range(n)]
+    q = _Columns([_Given(tape, j) for j in range(n)])
+    vd0 = tuple(_Sym(tape, f"mg{k}") for k in range(3))
+    cs = ", ".join(f"c{j}, s{j}" for j in range(n))
+    head = ["mg0, mg1, mg2 = -gx, -gy, -gz"]
+    if kind == "gravity":
+        outs = ne._rnea_chunk(joints, q, None, None, vd0)
+        sig = f"def {name}({cs}, gx, gy, gz):"
+    else:
+        cols = [
+            ne._rnea_chunk(joints, q, None, _Columns([float(k == j) for k in range(n)]), (0.0,) * 3)
+            for j in range(n)
+        ]
+        v = _Columns([_Sym(tape, f"d{j}") for j in range(n)])
+        bias = ne._rnea_chunk(joints, q, v, None, vd0)
+        outs = [cols[min(i, j)][max(i, j)] for i in range(n) for j in range(n)] + list(bias)
+        ds = ", ".join(f"d{j}" for j in range(n))
+        sig = f"def {name}({cs}, {ds}, gx, gy, gz):"
+    ret = ", ".join(_name(x) for x in outs)
+    return [sig, *(f"    {x}" for x in head + tape.lines), f"    return ({ret},)"]
 
 
 def _coriolis(tape, joints, n) -> list[str]:

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from backhoe.dynamics import cache, lagrange
+from backhoe.dynamics import cache, lagrange, newton_euler, tracing
 from backhoe.model import constants
 from backhoe.sim.kernel import arms, hydraulic
 from backhoe.sim.kernel import soil as kernel_soil
@@ -77,6 +77,8 @@ _DEPENDS = (
         _HERE / "arms.py",
         _HERE / "hydraulic.py",
         lagrange.__file__,
+        tracing.__file__,
+        newton_euler.__file__,
         soil_models.__file__,
         soil_interaction.__file__,
         constants.__file__,
@@ -94,41 +96,79 @@ def available() -> bool:
 # --------------------------------------------------------------------------------------------
 
 
-def _closed_forms(machine, dynamics: str, gravity: str | None) -> list[str]:
+#: the closed forms' source per number of joints: the traced Newton-Euler recursion (straight-line
+#: code, the machine's numbers folded in) or SymPy's Lagrange-Euler expressions. Measured in a
+#: compiled loop (benchmarks/bench_closed_forms.py): 4-DOF M and C qd + G TRACED ns vs SYMPY ns
+#: per state; 3-DOF TRACED3 vs SYMPY3 ns
+TRACED = {3: False}
+
+
+def _closed_forms(
+    machine, dynamics: str, gravity: str | None, traced: bool | None = None
+) -> list[str]:
     """Sources of ``dynamics(q0.., d0.., gx, gy, gz)`` -> the tuple (M row-major, C qd + G) and,
     if named, ``gravity(q0.., gx, gy, gz)`` -> the tuple G, for this machine's numbers [SI,
     rad], each decorated ``@_jit``; and of ``{name}_cs`` taking the cosines and sines of the DH
     angles (offsets added), ``c0, s0, c1, s1, ..``, in place of q0.. (the loop computes them
-    once per stage and shares them with the moment arms)."""
+    once per stage and shares them with the moment arms). `traced` (default: TRACED by n,
+    else True) picks the traced recursion over SymPy's closed forms."""
+    n = machine.n
+    traced = TRACED.get(n, True) if traced is None else traced
+    qs = ", ".join(f"q{i}" for i in range(n))
+    ds = ", ".join(f"d{i}" for i in range(n))
+    trig = []
+    for i in range(n):
+        off = float(machine.theta_offset[i])
+        trig += [f"cos(q{i} + {off!r})", f"sin(q{i} + {off!r})"]
+
+    def wrap(name, rates, body):
+        wrapper = (f"def {name}({qs}{rates}, gx, gy, gz):\n"
+                   f"    return {name}_cs({', '.join(trig)}{rates}, gx, gy, gz)")  # fmt: skip
+        return ["@_jit\n" + body, "@_jit\n" + wrapper]
+
+    sources = _traced_sources if traced else _sympy_sources
+    out = []
+    for name, rates, body in sources(machine, dynamics, gravity, ds):
+        out += wrap(name, rates, body)
+    return out
+
+
+def _traced_sources(machine, dynamics, gravity, ds):
+    """(name, rates, source of name_cs) from backhoe.dynamics.tracing's recursion."""
+    out = [(dynamics, f", {ds}", tracing.closed_form_lines(machine, f"{dynamics}_cs", "dynamics"))]
+    if gravity is not None:
+        out.append((gravity, "", tracing.closed_form_lines(machine, f"{gravity}_cs", "gravity")))
+    return [(name, rates, "\n".join(lines)) for name, rates, lines in out]
+
+
+def _sympy_sources(machine, dynamics, gravity, ds):
+    """(name, rates, source of name_cs) from SymPy's Lagrange-Euler derivation, the machine's
+    numbers substituted and common subexpressions eliminated."""
     import sympy as sp  # only when the generated module is not in the cache
 
     sm = lagrange.symbolic_model(machine)
     vals = {sym: float(lagrange.link_values(machine, i)[key]) for i, key, sym in sm.params}
     n = machine.n
     sub = {}
-    trig = []
     for i in range(n):
-        off = float(machine.theta_offset[i])
-        trig += [f"cos(q{i} + {off!r})", f"sin(q{i} + {off!r})"]
         sub[sm.trig.c[i]] = sp.Symbol(f"c{i}")
         sub[sm.trig.s[i]] = sp.Symbol(f"s{i}")
         sub[sm.thetad[i]] = sp.Symbol(f"d{i}")
     sub.update(zip(sm.gravity, sp.symbols("gx gy gz"), strict=True))
-    qs = ", ".join(f"q{i}" for i in range(n))
     cs = ", ".join(f"c{i}, s{i}" for i in range(n))
-    ds = ", ".join(f"d{i}" for i in range(n))
 
     def function(name, rates, exprs):
         exprs = [e.xreplace(vals).xreplace(sub) for e in exprs]
-        body = lagrange.function_source(f"def {name}_cs({cs}{rates}, gx, gy, gz):", exprs)
-        wrapper = (f"def {name}({qs}{rates}, gx, gy, gz):\n"
-                   f"    return {name}_cs({', '.join(trig)}{rates}, gx, gy, gz)")  # fmt: skip
-        return ["@_jit\n" + body, "@_jit\n" + wrapper]
+        return (
+            name,
+            rates,
+            lagrange.function_source(f"def {name}_cs({cs}{rates}, gx, gy, gz):", exprs),
+        )
 
     bias = sm.C * sp.Matrix(sm.thetad) + sm.G
-    out = function(dynamics, f", {ds}", [*sm.M, *bias])
+    out = [function(dynamics, f", {ds}", [*sm.M, *bias])]
     if gravity is not None:
-        out += function(gravity, "", list(sm.G))
+        out.append(function(gravity, "", list(sm.G)))
     return out
 
 
