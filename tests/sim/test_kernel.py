@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -391,3 +392,26 @@ def test_kernel_fee_components_with_adhesion_equal_the_numpy_model(mini, alpha_d
     assert h == pytest.approx(float(r.horizontal), rel=1e-9)
     assert v == pytest.approx(float(r.vertical), rel=1e-9, abs=1e-9)
     assert beta == pytest.approx(float(r.failure_angle), abs=1e-6)
+
+
+@pytest.mark.parametrize("alpha_deg", [20.0, 45.0, 80.0])
+def test_kernel_fee_warm_newton_finds_the_cold_search_minimum(alpha_deg):
+    """From a previous angle within one grid step, the kernel's warm search (Newton on the
+    analytic slopes) lands on the minimum the cold grid-and-parabola search (soil_force's
+    algorithm) finds, as the hydraulic kernel's bracketing parabolas do: the same angle to 1e-8
+    rad and the same FEE objective to 1e-13; from farther off, or from an inadmissible angle, it
+    falls back to the grid (the same bits)."""
+    soil = backhoe.soil.Soil(15e3, 20e3, 10e3, np.radians(20.0), np.radians(10.0))
+    alpha = np.radians(alpha_deg)
+    args = (alpha, soil.phi, soil.delta, soil.gamma * 0.2, soil.c, soil.c_a, 1e3)
+    cold = kernel_soil.fee_beta(*args, math.nan)
+    assert 0.0 < cold < np.pi / 2
+    f_cold = kernel_soil.fee_objective(cold, *args)
+    h = kernel_soil.GRID_H
+    for off in np.linspace(-0.9, 0.9, 7) * h:
+        for newton in (True, False):  # the torque kernel's search, the hydraulic kernel's
+            warm = kernel_soil.fee_beta(*args, cold + off, newton)
+            assert warm == pytest.approx(cold, abs=1e-8)
+            assert kernel_soil.fee_objective(warm, *args) == pytest.approx(f_cold, rel=1e-13)
+    for far in (cold + 3 * h, -1.0, 2.0):
+        assert kernel_soil.fee_beta(*args, far) == cold

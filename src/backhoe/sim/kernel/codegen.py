@@ -96,10 +96,11 @@ def available() -> bool:
 # --------------------------------------------------------------------------------------------
 
 
-#: the closed forms' source per number of joints: the traced Newton-Euler recursion (straight-line
-#: code, the machine's numbers folded in) or SymPy's Lagrange-Euler expressions. Measured in a
-#: compiled loop (benchmarks/bench_closed_forms.py): 4-DOF M and C qd + G TRACED ns vs SYMPY ns
-#: per state; 3-DOF TRACED3 vs SYMPY3 ns
+#: the closed forms' source per number of joints (True: the traced Newton-Euler recursion,
+#: straight-line code with the machine's numbers folded in; False: SymPy's Lagrange-Euler
+#: expressions). benchmarks/bench_closed_forms.py, M and C qd + G of one state in a compiled
+#: loop, throughput / latency [ns/state] (2026-12-17, load 3.1): 4-DOF traced 91 / 94, SymPy
+#: 143 / 147; 3-DOF traced 39 / 43, SymPy 16 / 38. So SymPy for 3 joints, traced beyond.
 TRACED = {3: False}
 
 

@@ -5,8 +5,9 @@ The same geometry and models as :func:`backhoe.soil.interaction.soil_state` and
 numba compiles them into the closed loop. The planar chain (boom, arm, bucket; DH d = 0 and
 alpha = 0) is summed directly in the digging plane instead of through 4x4 transforms. McKyes'
 failure angle is found as in soil_force (721-point grid, then parabolas) on entering the cut, and
-afterwards from the previous evaluation's angle (parabolas only), which finds the same minimum
-with 9 instead of 727 evaluations.
+afterwards from the previous evaluation's angle: by Newton's method on the objective's analytic
+slopes in the torque kernel (2-3 steps of one sine and cosine), by parabolas bracketed around
+it in the hydraulic kernel (9 evaluations); both find the same minimum as the grid.
 
 `P` packs the soil and bucket numbers (see :func:`soil_parameters`). The scalar functions are
 numba's ``register_jitable``: plain Python here, compiled into the kernel that calls them.
@@ -39,7 +40,11 @@ MODEL_CODES = {"mckyes": MCKYES, "balovnev": BALOVNEV, "zelenin": ZELENIN, "cons
  _SIDE_T, _SIDE_L, _ZK, _CF, _CSPLIT, _INSIDE,
  # Balovnev's numbers that depend on the soil and bucket only, computed once per rollout
  _B_SP, _B_BIG, _B_XSTAR, _B_XFAN, _B_FAN0, _B_A2, _B_A3, _B_KA, _B_K0, _B_CCOT, _B_TD, _B_TE,
- _SIZE) = range(32)  # fmt: skip
+ # cos and sin of the plate angle (soil_on_tip_abs)
+ _PLATE_C, _PLATE_S,
+ # cos and sin of the internal friction angle phi (McKyes' warm search)
+ _PHI_C, _PHI_S,
+ _SIZE) = range(36)  # fmt: skip
 
 
 def soil_parameters(
@@ -60,12 +65,14 @@ def soil_parameters(
             pick(soil.gamma), pick(soil.c), pick(soil.c_a), pick(soil.phi), pick(soil.delta)
         )  # fmt: skip
         P[_BLOW] = pick(soil.blow_count) if soil.blow_count is not None else np.nan
+        P[_PHI_C], P[_PHI_S] = math.cos(P[_PHI]), math.sin(P[_PHI])
     g = BucketGeometry.of(bucket)
     P[_WIDTH], P[_PLATE], P[_RLIP], P[_MOBD] = bucket.width, bucket.plate_angle, r_lip, distance
     P[_EDGE_T], P[_EDGE_A] = g.edge_thickness, g.edge_angle
     P[_SIDE_T], P[_SIDE_L] = g.side_plate_thickness, g.side_plate_length
     P[_ZK] = g.zelenin_coefficient if g.zelenin_coefficient is not None else np.nan
     P[_INSIDE] = interior_side(bucket)
+    P[_PLATE_C], P[_PLATE_S] = math.cos(P[_PLATE]), math.sin(P[_PLATE])
     if model == "balovnev":
         _balovnev_parameters(P)
     return P
@@ -82,7 +89,7 @@ def _balovnev_parameters(P) -> None:
         P[_B_KA], P[_B_K0] = (1 - math.sin(ph)) / (1 + math.sin(ph)), 1 - math.sin(ph)
         P[_B_CCOT], P[_B_TD], P[_B_TE] = P[_C] / math.tan(ph), math.tan(de), math.tan(P[_EDGE_A])
     except (ValueError, ZeroDivisionError, OverflowError):
-        P[_B_SP:_SIZE] = np.nan
+        P[_B_SP : _B_TE + 1] = np.nan
 
 
 @jitable
@@ -146,13 +153,76 @@ GRID = 721
 GRID_H = (math.pi / 2) / (GRID + 1)
 
 
+# [rad]: a Newton step below this ends the warm search; the angle it leaves is then off by
+# about |f'''/(2 f'')| step^2, ~1e-13 rad
+NEWTON_TOL = 1e-7
+NEWTON_STEPS = 6
+
+
 @jitable
-def fee_beta(alpha, phi, delta, gd, c, ca, q, warm):
-    """The failure angle minimising the FEE force; `warm` the previous one or NaN."""
+def fee_slopes(beta, cot_a, cad, sad, cph, sph, gd, c, ca, q):
+    """(f, df/dbeta, d2f/dbeta2) of fee_objective_of at beta, from the cotangents' derivatives
+    (cot' = -(1 + cot^2), cot'' = 2 cot (1 + cot^2)); f is NaN where the wedge is inadmissible.
+    cph, sph: cos and sin of phi (beta + phi by the angle sum)."""
+    cb_, sb_ = math.cos(beta), math.sin(beta)
+    cbp = (cb_ * cph - sb_ * sph) / (sb_ * cph + cb_ * sph)
+    cb = cb_ / sb_
+    D = cad + sad * cbp
+    if not D > 1e-12 or not sb_ * cph + cb_ * sph > 0.0:
+        return math.nan, math.nan, math.nan
+    e1, e2 = -(1.0 + cb * cb), -(1.0 + cbp * cbp)  # cot' of beta and of beta + phi
+    f1, f2 = -2.0 * cb * e1, -2.0 * cbp * e2  # their cot''
+    A = 0.5 * gd + q
+    N = A * (cot_a + cb) + c * (1.0 + cb * cbp) + ca * (1.0 - cot_a * cbp)
+    N1 = A * e1 + c * (e1 * cbp + cb * e2) - ca * cot_a * e2
+    N2 = A * f1 + c * (f1 * cbp + 2.0 * e1 * e2 + cb * f2) - ca * cot_a * f2
+    D1, D2 = sad * e2, sad * f2
+    f = N / D
+    d1 = (N1 - f * D1) / D
+    return f, d1, (N2 - 2.0 * d1 * D1 - f * D2) / D
+
+
+@jitable
+def fee_newton(warm, h, cot_a, cad, sad, cph, sph, gd, c, ca, q):
+    """The failure angle by Newton's method on the FEE objective from the previous angle
+    `warm`: NaN unless it converges (each step below NEWTON_TOL within NEWTON_STEPS, f'' > 0)
+    to within h of warm, where the grid search takes over. cph, sph: cos and sin of phi."""
+    beta = warm
+    for _ in range(NEWTON_STEPS):
+        f, d1, d2 = fee_slopes(beta, cot_a, cad, sad, cph, sph, gd, c, ca, q)
+        if not (math.isfinite(f) and d2 > 0.0):
+            return math.nan
+        step = d1 / d2
+        beta -= step
+        if not (abs(beta - warm) <= h and 0.0 < beta < math.pi / 2):
+            return math.nan
+        if abs(step) < NEWTON_TOL:
+            return beta
+    return math.nan
+
+
+@jitable
+def fee_beta(alpha, phi, delta, gd, c, ca, q, warm, newton=True):
+    """The failure angle minimising the FEE force; `warm` the previous one or NaN. From a
+    previous angle, with `newton`, Newton's method (2-3 steps of one sine and cosine each);
+    else, as before, parabolas bracketed around it (9 evaluations of the objective, 4 sines and
+    cosines each). On entering the cut or where the warm search fails, the grid and parabolas
+    of soil_force."""
+    ta, cad, sad = fee_terms(alpha, delta)
+    cph, sph = math.cos(phi), math.sin(phi)
+    return fee_beta_of(ta, cad, sad, phi, cph, sph, gd, c, ca, q, warm, newton)
+
+
+@jitable
+def fee_beta_of(ta, cad, sad, phi, cph, sph, gd, c, ca, q, warm, newton):
+    """fee_beta from fee_terms(alpha, delta) = (ta, cad, sad) and cph, sph = cos, sin phi."""
     h = GRID_H
     beta = math.nan
-    ta, cad, sad = fee_terms(alpha, delta)  # hoisted out of the evaluations
-    if math.isfinite(warm):  # bracketed around the previous angle?
+    if math.isfinite(warm) and newton:
+        beta = fee_newton(warm, h, ta, cad, sad, cph, sph, gd, c, ca, q)
+        if math.isfinite(beta):
+            return beta
+    elif math.isfinite(warm):  # bracketed around the previous angle?
         f0 = fee_objective_of(warm, ta, cad, sad, phi, gd, c, ca, q)
         fl = fee_objective_of(warm - h, ta, cad, sad, phi, gd, c, ca, q)
         fh = fee_objective_of(warm + h, ta, cad, sad, phi, gd, c, ca, q)
@@ -164,27 +234,35 @@ def fee_beta(alpha, phi, delta, gd, c, ca, q, warm):
             and math.isfinite(fl + fh)
         ):
             beta = parabola_vertex(warm, h, fl, f0, fh)
-    if not math.isfinite(beta):  # the grid, as soil_force
-        best, kbest = math.inf, -1
-        for k in range(GRID):
-            f = fee_objective_of((k + 1) * h, ta, cad, sad, phi, gd, c, ca, q)
-            if f < best:
-                best, kbest = f, k
-        if kbest < 0:
-            return math.nan
-        fl = math.inf
-        fh = math.inf
-        if kbest > 0:
-            fl = fee_objective_of(kbest * h, ta, cad, sad, phi, gd, c, ca, q)
-        if kbest < GRID - 1:
-            fh = fee_objective_of((kbest + 2) * h, ta, cad, sad, phi, gd, c, ca, q)
-        beta = parabola_vertex((kbest + 1) * h, h, fl, best, fh)
+    if not math.isfinite(beta):
+        beta = fee_grid(ta, cad, sad, phi, gd, c, ca, q)
     for step in (h * 1e-2, h * 1e-4):
         fl = fee_objective_of(beta - step, ta, cad, sad, phi, gd, c, ca, q)
         f0 = fee_objective_of(beta, ta, cad, sad, phi, gd, c, ca, q)
         fh = fee_objective_of(beta + step, ta, cad, sad, phi, gd, c, ca, q)
         beta = parabola_vertex(beta, step, fl, f0, fh)
     return beta
+
+
+@jitable
+def fee_grid(ta, cad, sad, phi, gd, c, ca, q):
+    """The failure angle at the grid's smallest objective, moved to the vertex of the parabola
+    through it and its neighbours (soil_force's first stage); NaN where none is admissible."""
+    h = GRID_H
+    best, kbest = math.inf, -1
+    for k in range(GRID):
+        f = fee_objective_of((k + 1) * h, ta, cad, sad, phi, gd, c, ca, q)
+        if f < best:
+            best, kbest = f, k
+    if kbest < 0:
+        return math.nan
+    fl = math.inf
+    fh = math.inf
+    if kbest > 0:
+        fl = fee_objective_of(kbest * h, ta, cad, sad, phi, gd, c, ca, q)
+    if kbest < GRID - 1:
+        fh = fee_objective_of((kbest + 2) * h, ta, cad, sad, phi, gd, c, ca, q)
+    return parabola_vertex((kbest + 1) * h, h, fl, best, fh)
 
 
 @jitable
@@ -227,7 +305,7 @@ def passive(coefficient, pressure, ccot):
 
 
 @jitable
-def cutting_force(P, d, alpha, q, warm):
+def cutting_force(P, d, alpha, q, warm, newton=True):
     """(horizontal, vertical, failure angle) [N, N, rad]: the limit force on a cut of depth
     d > 0 at rake alpha >= 0 (soil.models)."""
     model = int(P[_MODEL])
@@ -239,16 +317,18 @@ def cutting_force(P, d, alpha, q, warm):
     g, c, ph, de = P[_GAMMA], P[_C], P[_PHI], P[_DELTA]
     ad = alpha + de
     if model == MCKYES:
-        beta = fee_beta(alpha, ph, de, g * d, c, P[_CA], q, warm)
-        cot_a = math.cos(alpha) / math.sin(alpha)
+        # the rake's terms once for the search and the force (the same operations as before)
+        cot_a, cad, sad = fee_terms(alpha, de)
+        cph, sph = P[_PHI_C], P[_PHI_S]
+        beta = fee_beta_of(cot_a, cad, sad, ph, cph, sph, g * d, c, P[_CA], q, warm, newton)
         cot_b = math.cos(beta) / math.sin(beta)
         cot_bp = math.cos(beta + ph) / math.sin(beta + ph)
-        D = math.cos(ad) + math.sin(ad) * cot_bp
+        D = cad + sad * cot_bp
         F = w * g * d**2 * ((cot_a + cot_b) / (2.0 * D)) + w * c * d * ((1.0 + cot_b * cot_bp) / D)
         F = F + w * P[_CA] * d * ((1.0 - cot_a * cot_bp) / D)
         F = F + w * q * d * ((cot_a + cot_b) / D)
         along = w * P[_CA] * d  # the adhesion force along the blade (soil.models)
-        return scale * (F * math.sin(ad) + along * cot_a), scale * (-F * math.cos(ad) + along), beta
+        return scale * (F * sad + along * cot_a), scale * (-F * cad + along), beta
     cot_ad = math.cos(ad) / math.sin(ad)
     if model == BALOVNEV:
         ka, k0, ccot, td = P[_B_KA], P[_B_K0], P[_B_CCOT], P[_B_TD]  # soil_parameters
@@ -327,22 +407,30 @@ def soil_on_tip(qa, qb, qc, va, vb, vc, payload, mob, a0, a1, a2, P, px, py, war
     """At DH angles (qa, qb, qc) (offsets added) and rates, with the payload [m^3] and the soil's
     mobilisation mob [-]: the generalised soil force on the three planar joints [N m], the soil
     force on the tip in the digging plane (Fx, Fy) [N], the rate the bucket sweeps soil [m^3/s],
-    the mobilisation's rate [1/s] and the failure angle (NaN when not cutting or not McKyes)."""
+    the mobilisation's rate [1/s] and the failure angle (NaN when not cutting or not McKyes).
+    The hydraulic kernel's: McKyes' warm search by bracketing parabolas, not Newton, because
+    that kernel's trajectory moves by 1e-3 rad at t = 13.6 s of work-cycle in loam (flat:-0.8)
+    from a 1e-18 N change of the soil force at 0.87 s, and docs/simulation.md audits it to 5
+    digits."""
     c1, c2, c3 = qa, qa + qb, qa + qb + qc
     return soil_on_tip_abs(math.cos(c1), math.sin(c1), math.cos(c2), math.sin(c2), math.cos(c3),
-                           math.sin(c3), va, vb, vc, payload, mob, a0, a1, a2, P, px, py, warm)  # fmt: skip
+                           math.sin(c3), va, vb, vc, payload, mob, a0, a1, a2, P, px, py, warm,
+                           False)  # fmt: skip
 
 
 @jitable
 def soil_on_tip_cs(ca, sa, cb, sb, cc, sc, va, vb, vc, payload, mob, a0, a1, a2, P, px, py, warm):
-    """soil_on_tip from the cosines and sines of the three DH angles (offsets added)."""
+    """soil_on_tip from the cosines and sines of the three DH angles (offsets added), McKyes'
+    warm search by Newton's method (the torque kernel's)."""
     k1, z1, k2, z2, k3, z3 = absolute_trig(ca, sa, cb, sb, cc, sc)
     return soil_on_tip_abs(k1, z1, k2, z2, k3, z3, va, vb, vc, payload, mob, a0, a1, a2, P, px,
-                           py, warm)  # fmt: skip
+                           py, warm, True)  # fmt: skip
 
 
 @jitable
-def soil_on_tip_abs(k1, z1, k2, z2, k3, z3, va, vb, vc, payload, mob, a0, a1, a2, P, px, py, warm):
+def soil_on_tip_abs(
+    k1, z1, k2, z2, k3, z3, va, vb, vc, payload, mob, a0, a1, a2, P, px, py, warm, newton
+):
     """soil_on_tip from the cosines and sines of the absolute angles qa, qa + qb, qa + qb + qc."""
     w1, w2, w3 = va, va + vb, va + vb + vc
     x1, y1 = a0 * k1, a0 * z1
@@ -358,7 +446,7 @@ def soil_on_tip_abs(k1, z1, k2, z2, k3, z3, va, vb, vc, payload, mob, a0, a1, a2
     lx, ly = x2 - tx, y2 - ty
     ln = math.sqrt(lx * lx + ly * ly)
     lx, ly = lx / ln, ly / ln
-    cp, spl = math.cos(P[_PLATE]), math.sin(P[_PLATE])
+    cp, spl = P[_PLATE_C], P[_PLATE_S]  # soil_parameters
     pxh, pyh = cp * lx - spl * ly, spl * lx + cp * ly
     inward = P[_INSIDE] * (-pyh * sx + pxh * sy)  # the face's normal along the surface
     sign = 1.0 if inward >= 0 else -1.0  # m = sign(inward) s, with inward == 0 taken as +
@@ -375,7 +463,7 @@ def soil_on_tip_abs(k1, z1, k2, z2, k3, z3, va, vb, vc, payload, mob, a0, a1, a2
         m_rate -= back * (1.0 + mob) / P[_MOBD]
     mob = max(mob, 0.0)
     q = P[_GAMMA] * payload / (P[_WIDTH] * P[_RLIP])
-    H, V, beta = cutting_force(P, depth, rake, q, warm)
+    H, V, beta = cutting_force(P, depth, rake, q, warm, newton)
     fx, fy = -mob * H * mx + mob * V * nx, -mob * H * my + mob * V * ny
     g0, g1, g2 = generalised_force(x1, y1, x2, y2, tx, ty, fx, fy)
     rate = P[_WIDTH] * depth * max(v_cut, 0.0)
