@@ -42,9 +42,9 @@ MODEL_CODES = {"mckyes": MCKYES, "balovnev": BALOVNEV, "zelenin": ZELENIN, "cons
  _B_SP, _B_BIG, _B_XSTAR, _B_XFAN, _B_FAN0, _B_A2, _B_A3, _B_KA, _B_K0, _B_CCOT, _B_TD, _B_TE,
  # cos and sin of the plate angle (soil_on_tip_abs)
  _PLATE_C, _PLATE_S,
- # cos and sin of the internal friction angle phi (McKyes' warm search)
- _PHI_C, _PHI_S,
- _SIZE) = range(36)  # fmt: skip
+ # cos and sin of the friction angles phi and delta (McKyes in the torque kernel)
+ _PHI_C, _PHI_S, _DELTA_C, _DELTA_S,
+ _SIZE) = range(38)  # fmt: skip
 
 
 def soil_parameters(
@@ -66,6 +66,7 @@ def soil_parameters(
         )  # fmt: skip
         P[_BLOW] = pick(soil.blow_count) if soil.blow_count is not None else np.nan
         P[_PHI_C], P[_PHI_S] = math.cos(P[_PHI]), math.sin(P[_PHI])
+        P[_DELTA_C], P[_DELTA_S] = math.cos(P[_DELTA]), math.sin(P[_DELTA])
     g = BucketGeometry.of(bucket)
     P[_WIDTH], P[_PLATE], P[_RLIP], P[_MOBD] = bucket.width, bucket.plate_angle, r_lip, distance
     P[_EDGE_T], P[_EDGE_A] = g.edge_thickness, g.edge_angle
@@ -177,28 +178,31 @@ def fee_slopes(beta, cot_a, cad, sad, cph, sph, gd, c, ca, q):
     N1 = A * e1 + c * (e1 * cbp + cb * e2) - ca * cot_a * e2
     N2 = A * f1 + c * (f1 * cbp + 2.0 * e1 * e2 + cb * f2) - ca * cot_a * f2
     D1, D2 = sad * e2, sad * f2
-    f = N / D
-    d1 = (N1 - f * D1) / D
-    return f, d1, (N2 - 2.0 * d1 * D1 - f * D2) / D
+    r = 1.0 / D
+    f = N * r
+    d1 = (N1 - f * D1) * r
+    return f, d1, (N2 - 2.0 * d1 * D1 - f * D2) * r
 
 
 @jitable
 def fee_newton(warm, h, cot_a, cad, sad, cph, sph, gd, c, ca, q):
-    """The failure angle by Newton's method on the FEE objective from the previous angle
-    `warm`: NaN unless it converges (each step below NEWTON_TOL within NEWTON_STEPS, f'' > 0)
-    to within h of warm, where the grid search takes over. cph, sph: cos and sin of phi."""
+    """(failure angle, FEE objective there) by Newton's method from the previous angle `warm`,
+    (NaN, NaN) unless it converges (a step below NEWTON_TOL within NEWTON_STEPS, f'' > 0) to
+    within h of warm, where the grid search takes over. cph, sph: cos and sin of phi. The
+    objective is the one at the angle before the last step: that is off the minimum by
+    f'' step^2 / 2 (a relative 1e-14 at most), and needs no further sine and cosine."""
     beta = warm
     for _ in range(NEWTON_STEPS):
         f, d1, d2 = fee_slopes(beta, cot_a, cad, sad, cph, sph, gd, c, ca, q)
         if not (math.isfinite(f) and d2 > 0.0):
-            return math.nan
+            return math.nan, math.nan
         step = d1 / d2
+        if abs(step) < NEWTON_TOL:
+            return beta - step, f
         beta -= step
         if not (abs(beta - warm) <= h and 0.0 < beta < math.pi / 2):
-            return math.nan
-        if abs(step) < NEWTON_TOL:
-            return beta
-    return math.nan
+            return math.nan, math.nan
+    return math.nan, math.nan
 
 
 @jitable
@@ -219,7 +223,7 @@ def fee_beta_of(ta, cad, sad, phi, cph, sph, gd, c, ca, q, warm, newton):
     h = GRID_H
     beta = math.nan
     if math.isfinite(warm) and newton:
-        beta = fee_newton(warm, h, ta, cad, sad, cph, sph, gd, c, ca, q)
+        beta = fee_newton(warm, h, ta, cad, sad, cph, sph, gd, c, ca, q)[0]
         if math.isfinite(beta):
             return beta
     elif math.isfinite(warm):  # bracketed around the previous angle?
@@ -317,16 +321,29 @@ def cutting_force(P, d, alpha, q, warm, newton=True):
     g, c, ph, de = P[_GAMMA], P[_C], P[_PHI], P[_DELTA]
     ad = alpha + de
     if model == MCKYES:
-        # the rake's terms once for the search and the force (the same operations as before)
-        cot_a, cad, sad = fee_terms(alpha, de)
+        if newton:  # the angle sum for alpha + delta
+            ka, za = math.cos(alpha), math.sin(alpha)
+            cot_a = ka / za
+            cad = ka * P[_DELTA_C] - za * P[_DELTA_S]
+            sad = za * P[_DELTA_C] + ka * P[_DELTA_S]
+        else:  # once for the search and the force (the same operations as before)
+            cot_a, cad, sad = fee_terms(alpha, de)
         cph, sph = P[_PHI_C], P[_PHI_S]
-        beta = fee_beta_of(cot_a, cad, sad, ph, cph, sph, g * d, c, P[_CA], q, warm, newton)
-        cot_b = math.cos(beta) / math.sin(beta)
-        cot_bp = math.cos(beta + ph) / math.sin(beta + ph)
-        D = cad + sad * cot_bp
-        F = w * g * d**2 * ((cot_a + cot_b) / (2.0 * D)) + w * c * d * ((1.0 + cot_b * cot_bp) / D)
-        F = F + w * P[_CA] * d * ((1.0 - cot_a * cot_bp) / D)
-        F = F + w * q * d * ((cot_a + cot_b) / D)
+        beta = f = math.nan
+        if newton and math.isfinite(warm):  # F = w d f: the objective is F / (w d)
+            beta, f = fee_newton(warm, GRID_H, cot_a, cad, sad, cph, sph, g * d, c, P[_CA], q)
+        if math.isfinite(f):
+            F = w * d * f
+        else:
+            cold = math.nan if newton else warm  # Newton failed: the grid
+            beta = fee_beta_of(cot_a, cad, sad, ph, cph, sph, g * d, c, P[_CA], q, cold, newton)
+            cot_b = math.cos(beta) / math.sin(beta)
+            cot_bp = math.cos(beta + ph) / math.sin(beta + ph)
+            D = cad + sad * cot_bp
+            F = w * g * d**2 * ((cot_a + cot_b) / (2.0 * D))
+            F = F + w * c * d * ((1.0 + cot_b * cot_bp) / D)
+            F = F + w * P[_CA] * d * ((1.0 - cot_a * cot_bp) / D)
+            F = F + w * q * d * ((cot_a + cot_b) / D)
         along = w * P[_CA] * d  # the adhesion force along the blade (soil.models)
         return scale * (F * sad + along * cot_a), scale * (-F * cad + along), beta
     cot_ad = math.cos(ad) / math.sin(ad)
