@@ -6,7 +6,7 @@ drive the machine's [circuit] under the valve servo on the ROS2 kernel (``actuat
 "hydraulic"``), which records everything. The load average is printed before and after.
 Run by hand: it is not a test and asserts nothing.
 
-    .venv/bin/python benchmarks/bench_simulate_cases.py [--dt 0.001] [--repeat 5]
+    .venv/bin/python benchmarks/bench_simulate_cases.py [--dt 0.001] [--repeat 5] [--only loam 4-DOF]
 """
 
 from __future__ import annotations
@@ -60,6 +60,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dt", type=float, default=1e-3)
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--only", nargs="*", default=None,
+                    help="run only the cases whose label contains one of these strings")  # fmt: skip
     args = ap.parse_args()
     import numba
 
@@ -71,6 +73,8 @@ def main() -> None:
           "| x real time (CPU) | outcomes only [ms] | x real time | x real time (CPU) |")  # fmt: skip
     print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for label, machine_name, cycle, kw in CASES:
+        if args.only is not None and not any(x in label for x in args.only):
+            continue
         m = backhoe.load_machine(machine_name)
         fast = {} if kw.get("actuation") == "hydraulic" else {"fast": True}
         t0 = time.perf_counter()
