@@ -25,7 +25,7 @@ import pytest
 
 import backhoe
 import backhoe.sim.setup
-from backhoe.dynamics import cache, lagrange, symbolic
+from backhoe.dynamics import cache, lagrange, symbolic, tracing
 from backhoe.hydraulics.api import cylinder_jacobian
 from backhoe.sim import result as result_module
 from backhoe.sim.kernel import arms, codegen  # numba itself is imported there, optionally
@@ -415,3 +415,30 @@ def test_kernel_fee_warm_newton_finds_the_cold_search_minimum(alpha_deg):
             assert kernel_soil.fee_objective(warm, *args) == pytest.approx(f_cold, rel=1e-13)
     for far in (cold + 3 * h, -1.0, 2.0):
         assert kernel_soil.fee_beta(*args, far) == cold
+
+
+@pytest.mark.parametrize("name", ["mini", "swing"])
+def test_traced_closed_forms_equal_the_dynamics(name, request):
+    """The kernel's closed forms from the traced recursion (tracing.closed_form_lines, used for
+    4 joints), run as plain Python: M equals backhoe.mass_matrix, C qd + G equals
+    inverse_dynamics at qdd = 0 and G equals gravity_torque, to 1e-12 of their largest entry."""
+    m = request.getfixturevalue(name)
+    ns = {}
+    src = tracing.closed_form_lines(m, "dyn", "dynamics")
+    src += tracing.closed_form_lines(m, "grav", "gravity")
+    exec("\n".join(src), ns)  # noqa: S102 - the library's own generated source
+    rng = np.random.default_rng(20261217)
+    n = m.n
+    for _ in range(5):
+        q, qd = rng.uniform(-1.0, 1.0, n), rng.normal(size=n)
+        th = q + m.theta_offset
+        cs = [x for j in range(n) for x in (math.cos(th[j]), math.sin(th[j]))]
+        out = np.array(ns["dyn"](*cs, *qd, *m.gravity))
+        M, bias = out[: n * n].reshape(n, n), out[n * n :]
+        M_ref = backhoe.mass_matrix(m, q)
+        bias_ref = backhoe.inverse_dynamics(m, q, qd, np.zeros(n))
+        g_ref = backhoe.gravity_torque(m, q)
+        np.testing.assert_allclose(M, M_ref, rtol=0, atol=1e-12 * np.abs(M_ref).max())
+        np.testing.assert_allclose(bias, bias_ref, rtol=0, atol=1e-12 * np.abs(bias_ref).max())
+        grav = np.array(ns["grav"](*cs, *m.gravity))
+        np.testing.assert_allclose(grav, g_ref, rtol=0, atol=1e-12 * np.abs(g_ref).max())
