@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import shutil
 import subprocess
@@ -24,7 +25,7 @@ import pytest
 
 import backhoe
 import backhoe.sim.setup
-from backhoe.dynamics import cache, lagrange, symbolic
+from backhoe.dynamics import cache, lagrange, symbolic, tracing
 from backhoe.hydraulics.api import cylinder_jacobian
 from backhoe.sim import result as result_module
 from backhoe.sim.kernel import arms, codegen  # numba itself is imported there, optionally
@@ -410,3 +411,53 @@ def test_kernel_fee_components_with_adhesion_equal_the_numpy_model(mini, alpha_d
     assert h == pytest.approx(float(r.horizontal), rel=1e-9)
     assert v == pytest.approx(float(r.vertical), rel=1e-9, abs=1e-9)
     assert beta == pytest.approx(float(r.failure_angle), abs=1e-6)
+
+
+@pytest.mark.parametrize("alpha_deg", [20.0, 45.0, 80.0])
+def test_kernel_fee_warm_newton_finds_the_cold_search_minimum(alpha_deg):
+    """From a previous angle within one grid step, the kernel's warm search (Newton on the
+    analytic slopes) lands on the minimum the cold grid-and-parabola search (soil_force's
+    algorithm) finds, as the hydraulic kernel's bracketing parabolas do: the same angle to 1e-8
+    rad and the same FEE objective to 1e-13; from farther off, or from an inadmissible angle, it
+    falls back to the grid (the same bits)."""
+    soil = backhoe.soil.Soil(15e3, 20e3, 10e3, np.radians(20.0), np.radians(10.0))
+    alpha = np.radians(alpha_deg)
+    args = (alpha, soil.phi, soil.delta, soil.gamma * 0.2, soil.c, soil.c_a, 1e3)
+    cold = kernel_soil.fee_beta(*args, math.nan)
+    assert 0.0 < cold < np.pi / 2
+    f_cold = kernel_soil.fee_objective(cold, *args)
+    h = kernel_soil.GRID_H
+    for off in np.linspace(-0.9, 0.9, 7) * h:
+        for newton in (True, False):  # the torque kernel's search, the hydraulic kernel's
+            warm = kernel_soil.fee_beta(*args, cold + off, newton)
+            assert warm == pytest.approx(cold, abs=1e-8)
+            assert kernel_soil.fee_objective(warm, *args) == pytest.approx(f_cold, rel=1e-13)
+    for far in (cold + 3 * h, -1.0, 2.0):
+        assert kernel_soil.fee_beta(*args, far) == cold
+
+
+@pytest.mark.parametrize("name", ["mini", "swing"])
+def test_traced_closed_forms_equal_the_dynamics(name, request):
+    """The kernel's closed forms from the traced recursion (tracing.closed_form_lines, used for
+    4 joints), run as plain Python: M equals backhoe.mass_matrix, C qd + G equals
+    inverse_dynamics at qdd = 0 and G equals gravity_torque, to 1e-12 of their largest entry."""
+    m = request.getfixturevalue(name)
+    ns = {}
+    src = tracing.closed_form_lines(m, "dyn", "dynamics")
+    src += tracing.closed_form_lines(m, "grav", "gravity")
+    exec("\n".join(src), ns)  # noqa: S102 - the library's own generated source
+    rng = np.random.default_rng(20261217)
+    n = m.n
+    for _ in range(5):
+        q, qd = rng.uniform(-1.0, 1.0, n), rng.normal(size=n)
+        th = q + m.theta_offset
+        cs = [x for j in range(n) for x in (math.cos(th[j]), math.sin(th[j]))]
+        out = np.array(ns["dyn"](*cs, *qd, *m.gravity))
+        M, bias = out[: n * n].reshape(n, n), out[n * n :]
+        M_ref = backhoe.mass_matrix(m, q)
+        bias_ref = backhoe.inverse_dynamics(m, q, qd, np.zeros(n))
+        g_ref = backhoe.gravity_torque(m, q)
+        np.testing.assert_allclose(M, M_ref, rtol=0, atol=1e-12 * np.abs(M_ref).max())
+        np.testing.assert_allclose(bias, bias_ref, rtol=0, atol=1e-12 * np.abs(bias_ref).max())
+        grav = np.array(ns["grav"](*cs, *m.gravity))
+        np.testing.assert_allclose(grav, g_ref, rtol=0, atol=1e-12 * np.abs(g_ref).max())
