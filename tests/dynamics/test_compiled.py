@@ -158,10 +158,34 @@ def test_compiled_equals_numpy(fn, name, shape, requires_numba, monkeypatch):
     rows, par, struct = SHAPES[shape]
     monkeypatch.setattr(compiled, "PARALLEL_MIN", par)
     monkeypatch.setattr(compiled, "STRUCTURED_MIN", struct)
+    monkeypatch.setattr(compiled, "LOADED_MIN", struct)  # generic stays generic once loaded
     m = machine(name)
     got = _call(fn, m, rows, np.random.default_rng(3), True)
     want = _call(fn, m, rows, np.random.default_rng(3), False)
     _close(got, want, rows is None)
+
+
+def test_a_loaded_structure_serves_mid_size_batches(requires_numba, monkeypatch):
+    # once the straight-line code of a structure is loaded, batches from LOADED_MIN states use
+    # it (same numbers); before, and below LOADED_MIN, the generic kernels run
+    from backhoe.dynamics import compiled
+
+    m = machine("mini-backhoe")
+    P = compiled.pack(m)
+    used = []
+    real = compiled._straight
+    monkeypatch.setattr(compiled, "_straight", lambda kind, *a: used.append(kind) or real(kind, *a))
+    monkeypatch.setattr(compiled, "_structured", {})  # nothing loaded yet in this process
+    q, qd, qdd = random_states(np.random.default_rng(11), 3, 300)
+    want = backhoe.inverse_dynamics(m, q, qd, qdd, fast=False)
+    _close(backhoe.inverse_dynamics(m, q, qd, qdd, fast=True), want, False)
+    assert used == []  # 300 < STRUCTURED_MIN and the structure not loaded: generic
+    compiled.structured(P, m.gravity)
+    _close(backhoe.inverse_dynamics(m, q, qd, qdd, fast=True), want, False)
+    assert used == ["inverse"]
+    k = compiled.LOADED_MIN - 1
+    backhoe.inverse_dynamics(m, q[:k], qd[:k], qdd[:k], fast=True)
+    assert used == ["inverse"]  # below LOADED_MIN the call's fixed cost dominates: generic
 
 
 def test_the_coriolis_reference_is_the_lagrange_euler_definition():

@@ -37,6 +37,8 @@ __all__ = [
     "mass_one",
     "coriolis",
     "PARALLEL_MIN",
+    "STRUCTURED_MIN",
+    "LOADED_MIN",
     "CHUNK",
 ]
 
@@ -47,6 +49,10 @@ CHUNK = 1024
 #: from this many states on, the straight-line code of the machine's structure runs
 #: (:mod:`backhoe.dynamics.tracing`; compiled once per structure, then read from the disk cache)
 STRUCTURED_MIN = 100_000
+#: once this process has the structure's straight-line code loaded, batches from this many
+#: states use it too (it is ~6x faster per state than the generic kernels; below this the call's
+#: fixed cost dominates either way)
+LOADED_MIN = 256
 #: |x| above this is rejected (backhoe.batching.MAX_MAGNITUDE; NaN fails the comparison too)
 _MAX = 1e12
 
@@ -490,6 +496,14 @@ def structured(P, g):
     return mod
 
 
+def _use_straight(P, g, N: int) -> bool:
+    """Whether N states go to the straight-line code: from STRUCTURED_MIN, where its compile
+    (or disk load) pays, or from LOADED_MIN once the structure's code is loaded anyway."""
+    if N >= STRUCTURED_MIN:
+        return True
+    return N >= LOADED_MIN and bool(_structured) and tracing.structure(P, g) in _structured
+
+
 def _straight(kind, P, q, g, out, *arrays) -> bool:  # arrays: qd, x (and F) as the kind takes
     """The structure's straight-line code on all rows; False when an input row is not finite
     or beyond 1e12 (checked in the same pass)."""
@@ -505,7 +519,7 @@ def _run(op, P, q, qd, x, g, F, plane, k, use_v, use_a, out, check):
             op, P, q[None], qd[None], x[None], g, F, plane, k, use_v, use_a, out[None], check
         )
     loaded = F.shape[0] > 0
-    if q.shape[0] >= STRUCTURED_MIN and (op == 1 or use_v == use_a) and (use_v or not loaded):
+    if (op == 1 or use_v == use_a) and (use_v or not loaded) and _use_straight(P, g, q.shape[0]):
         return _run_straight(op, P, q, qd, x, g, F, plane, k, use_v, out, check)
     if check and not _all_ok(q, qd, x):
         return False
@@ -555,7 +569,7 @@ def mass(P, q, g, *, check=False):
     out = np.empty(q.shape + (n,))
     if check and q.ndim == 1:
         return out if _mass_checked_one(P, q, out) else None
-    if q.shape[0] >= STRUCTURED_MIN:  # g only picks the module of the machine's structure
+    if _use_straight(P, g, q.shape[0]):  # g only picks the module of the machine's structure
         if not _straight("mass", P, q, g, out) and check:
             return None
     else:
