@@ -22,6 +22,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from helpers import preset_data
 
 import backhoe
 import backhoe.sim.setup
@@ -230,6 +231,32 @@ def test_kernel_refuses_what_it_cannot_do(mini, requires_numba):
 # --------------------------------------------------------------------------------------------
 # the moment arms against hydraulics/geometry.py (through cylinder_jacobian)
 # --------------------------------------------------------------------------------------------
+
+
+def test_moment_arms_are_nan_where_the_four_bar_cannot_assemble():
+    # side and connecting links of 0.12 m: the linkage assembles over the bucket's range but not
+    # over about 30 % of a turn; there the kernel's arms are NaN (a failed run), as the numpy
+    # path's, and elsewhere they are cylinder_jacobian's
+    data = preset_data("mini-backhoe", hydraulics="synthetic")
+    data["hydraulics"]["linkage"].update(side_link_length=0.12, connecting_link_length=0.12)
+    m = backhoe.machine_from_dict(data, source="short links")
+    q = np.tile(backhoe.joint_limits(m).mean(axis=1), (721, 1))
+    q[:, 2] = np.linspace(-np.pi, np.pi, 721)
+    geo = arms.geometry(m)
+    got = np.array([arms.cylinder_state(*t, geo) for t in q + m.theta_offset])
+    broken = np.zeros(len(q), bool)
+    want = np.full((len(q), 2), np.nan)
+    for i, row in enumerate(q):
+        try:
+            want[i] = (
+                backhoe.cylinder_lengths(m, row, fast=False)[2],
+                backhoe.cylinder_jacobian(m, row, fast=False)[2, 2],
+            )
+        except backhoe.InputError:
+            broken[i] = True
+    assert 0.1 < broken.mean() < 0.5
+    assert np.all(np.isnan(got[broken, 2]) & np.isnan(got[broken, 5]))
+    np.testing.assert_allclose(got[~broken][:, [2, 5]], want[~broken], rtol=1e-9, atol=1e-12)
 
 
 @pytest.mark.parametrize("name", ["mini", "swing"])

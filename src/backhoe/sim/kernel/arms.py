@@ -53,7 +53,11 @@ def cylinder_state_cs(ca, sa_, cb, sb_, cc, sc_, geo):
     ux, uy = cx - ax, cy - ay
     d = math.sqrt(ux * ux + uy * uy)
     a = (ls * ls - lc * lc + d * d) / (2 * d)
-    h = math.sqrt(max(ls * ls - a * a, 0.0))
+    h2 = ls * ls - a * a
+    # NaN where the four-bar cannot assemble (the rule of hydraulics.geometry): the kernel counts
+    # the run's non-finite outputs, so a pose past the linkage fails the run instead of going on
+    # with a made-up moment arm
+    h = math.sqrt(max(h2, 0.0)) if h2 >= -1e-12 * ls * ls else math.nan
     ux, uy = ux / d, uy / d
     kx = ax + a * ux - sign * h * uy
     ky = ay + a * uy + sign * h * ux
