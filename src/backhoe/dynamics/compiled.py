@@ -496,18 +496,20 @@ def structured(P, g):
     return mod
 
 
-def _use_straight(P, g, N: int) -> bool:
-    """Whether N states go to the straight-line code: from STRUCTURED_MIN, where its compile
-    (or disk load) pays, or from LOADED_MIN once the structure's code is loaded anyway."""
+def _straight_module(P, g, N: int):
+    """The straight-line module for N states of (P, g), or None for the generic kernels: from
+    STRUCTURED_MIN, where its compile (or disk load) pays, or from LOADED_MIN once the
+    structure's code is loaded anyway."""
     if N >= STRUCTURED_MIN:
-        return True
-    return N >= LOADED_MIN and bool(_structured) and tracing.structure(P, g) in _structured
+        return structured(P, g)
+    if N >= LOADED_MIN and _structured:
+        return _structured.get(tracing.structure(P, g))
+    return None
 
 
-def _straight(kind, P, q, g, out, *arrays) -> bool:  # arrays: qd, x (and F) as the kind takes
+def _straight(kind, mod, P, q, g, out, *arrays) -> bool:  # arrays: qd, x (and F) as kind takes
     """The structure's straight-line code on all rows; False when an input row is not finite
     or beyond 1e12 (checked in the same pass)."""
-    mod = structured(P, g)
     run = getattr(mod, f"{kind}_parallel" if q.shape[0] >= PARALLEL_MIN else f"{kind}_serial")
     return run(P, q, *arrays, g, out) == 0
 
@@ -519,8 +521,11 @@ def _run(op, P, q, qd, x, g, F, plane, k, use_v, use_a, out, check):
             op, P, q[None], qd[None], x[None], g, F, plane, k, use_v, use_a, out[None], check
         )
     loaded = F.shape[0] > 0
-    if (op == 1 or use_v == use_a) and (use_v or not loaded) and _use_straight(P, g, q.shape[0]):
-        return _run_straight(op, P, q, qd, x, g, F, plane, k, use_v, out, check)
+    mod = None
+    if (op == 1 or use_v == use_a) and (use_v or not loaded):
+        mod = _straight_module(P, g, q.shape[0])
+    if mod is not None:
+        return _run_straight(op, mod, P, q, qd, x, g, F, plane, k, use_v, out, check)
     if check and not _all_ok(q, qd, x):
         return False
     run = _parallel if q.shape[0] >= PARALLEL_MIN else _serial
@@ -528,20 +533,20 @@ def _run(op, P, q, qd, x, g, F, plane, k, use_v, use_a, out, check):
     return True
 
 
-def _run_straight(op, P, q, qd, x, g, F, plane, k, use_v, out, check) -> bool:
+def _run_straight(op, mod, P, q, qd, x, g, F, plane, k, use_v, out, check) -> bool:
     """Large batches: the straight-line kernels check their own inputs as they read them (no
     separate pass); a tip load F enters the recursion as a force on the last link (in frame
     {k}: the plane's (x, y) components with `plane`, else base-frame rows)."""
     if F.shape[0] == 0:
         if op == 0 and use_v:
-            return _straight("inverse", P, q, g, out, qd, x) or not check
+            return _straight("inverse", mod, P, q, g, out, qd, x) or not check
         if op == 0:
-            return _straight("gravity", P, q, g, out) or not check
-        return _straight("forward", P, q, g, out, qd, x) or not check
+            return _straight("gravity", mod, P, q, g, out) or not check
+        return _straight("forward", mod, P, q, g, out, qd, x) or not check
     if plane:
         F = np.array([[F[0, 0], F[0, 1], 0.0]])
     kind = f"{'inverse' if op == 0 else 'forward'}_load{k if plane else 0}"
-    return _straight(kind, P, q, g, out, qd, x, F) or not check
+    return _straight(kind, mod, P, q, g, out, qd, x, F) or not check
 
 
 def inverse(P, q, qd, qdd, g, F=None, plane=False, k=0, *, check=False):
@@ -569,8 +574,9 @@ def mass(P, q, g, *, check=False):
     out = np.empty(q.shape + (n,))
     if check and q.ndim == 1:
         return out if _mass_checked_one(P, q, out) else None
-    if _use_straight(P, g, q.shape[0]):  # g only picks the module of the machine's structure
-        if not _straight("mass", P, q, g, out) and check:
+    mod = _straight_module(P, g, q.shape[0])  # g only picks the module of the structure
+    if mod is not None:
+        if not _straight("mass", mod, P, q, g, out) and check:
             return None
     else:
         if check and not _ok(q):
@@ -587,5 +593,5 @@ def coriolis(P, q, qd, g, *, check=False):
         out = coriolis(P, q[None], qd[None], g, check=check)
         return None if out is None else out[0]
     out = np.empty(q.shape + (q.shape[1],))
-    ok = _straight("coriolis", P, q, g, out, qd)
+    ok = _straight("coriolis", structured(P, g), P, q, g, out, qd)
     return out if ok or not check else None
