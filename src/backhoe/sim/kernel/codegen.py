@@ -240,10 +240,10 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
         if soil:
             emit(
                 ind,
-                f"tg0, tg1, tg2, sfx, sfy, rt{s}, mr{s}, bt = soil_on_tip_cs({PLANAR}, {rates}, "
-                f"pay{s}, mob{s}, la0, la1, la2, P, px, py, warm)",
-                "if isfinite(bt):",
-                "    warm = bt",
+                f"tg0, tg1, tg2, sfx, sfy, rt{s}, mr{s}, bt, cbt, sbt = soil_on_tip_cs({PLANAR}, "
+                f"{rates}, pay{s}, mob{s}, la0, la1, la2, P, px, py, warm, cwarm, swarm)",
+                "if isfinite(bt):  # the failure angle and its cosine and sine",
+                "    warm, cwarm, swarm = bt, cbt, sbt",
                 f"if pay{s} >= capacity:",
                 f"    rt{s} = 0.0",
                 f"mass = density * pay{s}",
@@ -314,7 +314,8 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
         emit(1, f"{names(name + '{j}', C3)} = {names(arr + '[{j}]', C3)}")
     emit(1, *(f"icp{c} = 1.0 / min(pu{c}, pl{c})" for c in C3))
     emit(1, *(f"ad{c}, qa{c} = 0.0, q{k + c}" for c in C3))  # no arm computed yet
-    emit(1, "f0 = f1 = f2 = 0.0", "pay = pay_0", "mob = 0.0", "warm = np.nan", "dumped = 0.0")
+    emit(1, "f0 = f1 = f2 = 0.0", "pay = pay_0", "mob = 0.0", "warm = cwarm = swarm = np.nan",
+         "dumped = 0.0")
     emit(1, *(f"k{x} = keep[{c}]" for c, x in enumerate(RECORDED)))
     # the outcome statistics, accumulated over the samples (stats_layout)
     emit(1, names("em{j}") + " = " + names("np.nan"), names("ns{j}") + " = " + names("0"),

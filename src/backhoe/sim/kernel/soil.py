@@ -165,7 +165,13 @@ def fee_slopes(beta, cot_a, cad, sad, cph, sph, gd, c, ca, q):
     """(f, df/dbeta, d2f/dbeta2) of fee_objective_of at beta, from the cotangents' derivatives
     (cot' = -(1 + cot^2), cot'' = 2 cot (1 + cot^2)); f is NaN where the wedge is inadmissible.
     cph, sph: cos and sin of phi (beta + phi by the angle sum)."""
-    cb_, sb_ = math.cos(beta), math.sin(beta)
+    return fee_slopes_cs(math.cos(beta), math.sin(beta), cot_a, cad, sad, cph, sph, gd, c, ca, q)
+
+
+@jitable
+def fee_slopes_cs(cb_, sb_, cot_a, cad, sad, cph, sph, gd, c, ca, q):
+    """fee_slopes from (cb_, sb_), a positive multiple of (cos beta, sin beta): it enters
+    through cotangents and signs only, so its length does not."""
     cbp = (cb_ * cph - sb_ * sph) / (sb_ * cph + cb_ * sph)
     cb = cb_ / sb_
     D = cad + sad * cbp
@@ -203,6 +209,39 @@ def fee_newton(warm, h, cot_a, cad, sad, cph, sph, gd, c, ca, q):
         if not (abs(beta - warm) <= h and 0.0 < beta < math.pi / 2):
             return math.nan, math.nan
     return math.nan, math.nan
+
+
+@jitable
+def rotated(c, s, d):
+    """(c, s) turned by the angle d (|d| < 0.0077 rad): the angle sum with the Taylor series of
+    cos d and sin d, truncation below 2e-17 of sin d."""
+    d2 = d * d
+    sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0))
+    cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0))
+    return c * cd - s * sd, s * cd + c * sd
+
+
+@jitable
+def fee_newton_cs(warm, cw, sw, h, cot_a, cad, sad, cph, sph, gd, c, ca, q):
+    """fee_newton from the previous angle `warm` and (cw, sw), a multiple of its cosine and
+    sine, without sines and cosines: each step turns (cw, sw) by the step (below 2 h = 0.0044
+    rad while the angle stays within h of warm). Returns (angle, objective, cos, sin), the last
+    two scaled back to unit length; NaNs where fee_newton fails."""
+    beta, cb, sb = warm, cw, sw
+    for _ in range(NEWTON_STEPS):
+        f, d1, d2 = fee_slopes_cs(cb, sb, cot_a, cad, sad, cph, sph, gd, c, ca, q)
+        if not (math.isfinite(f) and d2 > 0.0):
+            break
+        step = d1 / d2
+        if abs(step) < NEWTON_TOL:
+            cb, sb = cb + sb * step, sb - cb * step  # turned by -step, times 1 / cos(step)
+            k = 1.5 - 0.5 * (cb * cb + sb * sb)  # back to unit length (to first order)
+            return beta - step, f, cb * k, sb * k
+        beta -= step
+        if not (abs(beta - warm) <= h and 0.0 < beta < math.pi / 2):
+            break
+        cb, sb = rotated(cb, sb, -step)
+    return math.nan, math.nan, math.nan, math.nan
 
 
 @jitable
@@ -369,6 +408,66 @@ def cutting_force(P, d, alpha, q, warm, newton=True):
     return fh, -fh * cot_ad, math.nan
 
 
+# the rake's clamp range as cosines (cos falls over (0, pi)): RAKE_MIN <= alpha <= RAKE_MAX
+RAKE_COS_MIN, RAKE_COS_MAX = math.cos(RAKE_MIN), math.cos(RAKE_MAX)
+
+
+@jitable
+def cutting_force_cs(P, d, ka, za, q, warm, cw, sw):
+    """cutting_force (Newton's warm search) at the rake alpha given by (ka, za) = (cos alpha,
+    sin alpha) (unit to rounding, za > 0), and (cw, sw) the cosine and sine of `warm`: (H, V,
+    failure angle, its cosine, its sine) [N, N, rad, -, -]. Inside the rake's clamp range
+    McKyes takes no sine or cosine of the rake or of a warm failure angle and Balovnev none of
+    the rake; outside it, and for Zelenin, cutting_force at atan2(za, ka), as before."""
+    model = int(P[_MODEL])
+    if model == CONSTANT:  # the rake does not enter
+        return P[_CF] * math.cos(P[_CSPLIT]), P[_CF] * math.sin(P[_CSPLIT]), math.nan, 0.0, 0.0
+    if not (RAKE_COS_MAX <= ka <= RAKE_COS_MIN) or model == ZELENIN:  # the clamp acts
+        H, V, beta = cutting_force(P, d, math.atan2(za, ka), q, warm, True)
+        return H, V, beta, math.cos(beta), math.sin(beta)
+    w, g, c = P[_WIDTH], P[_GAMMA], P[_C]
+    cot_a = ka / za
+    cad = ka * P[_DELTA_C] - za * P[_DELTA_S]  # cos and sin of alpha + delta
+    sad = za * P[_DELTA_C] + ka * P[_DELTA_S]
+    if model == BALOVNEV:
+        return balovnev_force(P, d, math.atan2(za, ka), cot_a, cad / sad, q)
+    cph, sph, ph, ca = P[_PHI_C], P[_PHI_S], P[_PHI], P[_CA]
+    beta = f = cb = sb = math.nan
+    if math.isfinite(warm):  # F = w d f: the objective is F / (w d)
+        beta, f, cb, sb = fee_newton_cs(warm, cw, sw, GRID_H, cot_a, cad, sad, cph, sph, g * d,
+                                        c, ca, q)  # fmt: skip
+    if math.isfinite(f):
+        F = w * d * f
+    else:  # the grid
+        beta = fee_beta_of(cot_a, cad, sad, ph, cph, sph, g * d, c, ca, q, math.nan, True)
+        cb, sb = math.cos(beta), math.sin(beta)
+        cot_b = cb / sb
+        cot_bp = math.cos(beta + ph) / math.sin(beta + ph)
+        D = cad + sad * cot_bp
+        F = w * g * d**2 * ((cot_a + cot_b) / (2.0 * D))
+        F = F + w * c * d * ((1.0 + cot_b * cot_bp) / D)
+        F = F + w * ca * d * ((1.0 - cot_a * cot_bp) / D)
+        F = F + w * q * d * ((cot_a + cot_b) / D)
+    along = w * ca * d  # the adhesion force along the blade (soil.models)
+    return F * sad + along * cot_a, -F * cad + along, beta, cb, sb
+
+
+@jitable
+def balovnev_force(P, d, alpha, cot_a, cot_ad, q):
+    """Balovnev's (H, V, NaN, NaN, NaN) inside the rake's clamp range, as cutting_force."""
+    g, w, ph, de = P[_GAMMA], P[_WIDTH], P[_PHI], P[_DELTA]
+    ka, k0, ccot, td = P[_B_KA], P[_B_K0], P[_B_CCOT], P[_B_TD]  # soil_parameters
+    e, s, ls = P[_EDGE_T], P[_SIDE_T], P[_SIDE_L]
+    e_in = min(e, d)
+    a1 = balovnev_from(alpha, ph, de, P[_B_SP], P[_B_BIG], P[_B_XSTAR], P[_B_XFAN], P[_B_FAN0])
+    t1 = w * d * (1 + cot_a * td) * passive(a1, g * d / 2 + q, ccot)
+    t2 = w * e_in * (1 + td / P[_B_TE])
+    t2 = t2 * passive(P[_B_A2], g * e_in / 2 + q + g * d * ka, ccot)
+    t3 = 2 * s * d * passive(P[_B_A3], g * d / 2 + q, ccot)
+    t3 = t3 + 4 * ls * d * (k0 * (g * d / 2 + q) * td + P[_CA])
+    return t1 + t2 + t3, -(t1 + t2 + t3) * cot_ad, math.nan, math.nan, math.nan
+
+
 @jitable
 def planar_points(qa, qb, qc, a0, a1, a2):
     """The arm pin, the bucket pivot and the tip in the digging plane [m] at DH angles
@@ -436,12 +535,52 @@ def soil_on_tip(qa, qb, qc, va, vb, vc, payload, mob, a0, a1, a2, P, px, py, war
 
 
 @jitable
-def soil_on_tip_cs(ca, sa, cb, sb, cc, sc, va, vb, vc, payload, mob, a0, a1, a2, P, px, py, warm):
+def soil_on_tip_cs(
+    ca, sa, cb, sb, cc, sc, va, vb, vc, payload, mob, a0, a1, a2, P, px, py, warm, cw, sw
+):
     """soil_on_tip from the cosines and sines of the three DH angles (offsets added), McKyes'
-    warm search by Newton's method (the torque kernel's)."""
+    warm search by Newton's method from the previous failure angle `warm` and its cosine and
+    sine (cw, sw) (the torque kernel's); returns soil_on_tip's outputs and the failure angle's
+    cosine and sine. Where the geometry gives them, unit vectors stand for the sines and
+    cosines of soil_on_tip_abs: the bucket's direction, the ground's on a level stretch, the
+    rake's (cutting_force_cs)."""
     k1, z1, k2, z2, k3, z3 = absolute_trig(ca, sa, cb, sb, cc, sc)
-    return soil_on_tip_abs(k1, z1, k2, z2, k3, z3, va, vb, vc, payload, mob, a0, a1, a2, P, px,
-                           py, warm, True)  # fmt: skip
+    w1, w2, w3 = va, va + vb, va + vb + vc
+    x1, y1 = a0 * k1, a0 * z1
+    x2, y2 = x1 + a1 * k2, y1 + a1 * z2  # the bucket pivot
+    tx, ty = x2 + a2 * k3, y2 + a2 * z3
+    vx = -(a0 * w1 * z1 + a1 * w2 * z2 + a2 * w3 * z3)
+    vy = a0 * w1 * k1 + a1 * w2 * k2 + a2 * w3 * k3
+    h, slope = terrain_height_and_slope(tx, px, py)
+    sx, sy = 1.0, 0.0  # level: hypot(1, 0) = 1 exactly
+    if slope != 0.0:
+        norm = math.hypot(1.0, slope)
+        sx, sy = 1.0 / norm, slope / norm
+    nx, ny = -sy, sx
+    depth = max((h - ty) * sx, 0.0)  # along the surface normal
+    sg = -1.0 if a2 > 0 else 1.0  # the unit vector from the tip to the bucket pivot
+    lx, ly = sg * k3, sg * z3
+    cp, spl = P[_PLATE_C], P[_PLATE_S]  # soil_parameters
+    pxh, pyh = cp * lx - spl * ly, spl * lx + cp * ly
+    inward = P[_INSIDE] * (-pyh * sx + pxh * sy)  # the face's normal along the surface
+    sign = 1.0 if inward >= 0 else -1.0  # m = sign(inward) s, with inward == 0 taken as +
+    mx, my = sign * sx, sign * sy
+    up = pxh * nx + pyh * ny  # the rake's sine; its cosine -(p . m)
+    if not (depth > 0 and up > 0):  # out of the soil: the mobilisation unloads along the path
+        m_rate = -math.hypot(vx, vy) * (1.0 + mob) / P[_MOBD] if mob > 0 else 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, m_rate, math.nan, math.nan, math.nan
+    v_cut = vx * mx + vy * my
+    back = max(-v_cut, 0.0)
+    m_rate = max(v_cut, 0.0) * (1.0 - mob) / P[_MOBD]  # Dahl's loading and unloading
+    if mob > 0:
+        m_rate -= back * (1.0 + mob) / P[_MOBD]
+    mob = max(mob, 0.0)
+    q = P[_GAMMA] * payload / (P[_WIDTH] * P[_RLIP])
+    H, V, beta, cbt, sbt = cutting_force_cs(P, depth, -(pxh * mx + pyh * my), up, q, warm, cw, sw)
+    fx, fy = -mob * H * mx + mob * V * nx, -mob * H * my + mob * V * ny
+    g0, g1, g2 = generalised_force(x1, y1, x2, y2, tx, ty, fx, fy)
+    rate = P[_WIDTH] * depth * max(v_cut, 0.0)
+    return g0, g1, g2, fx, fy, rate, m_rate, beta, cbt, sbt
 
 
 @jitable
