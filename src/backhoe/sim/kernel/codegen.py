@@ -179,14 +179,20 @@ def _sympy_sources(machine, dynamics, gravity, ds):
 # --------------------------------------------------------------------------------------------
 
 
-def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = True) -> str:
+def _kernel_source(
+    n: int, soil: bool, model_cs: bool = True, unit_cs: bool = True, zeros=frozenset()
+) -> str:
     """The RK4 (or semi-implicit Euler) loop for n joints, the last three driven by cylinders
     (see run_fast); with `soil`, the soil force and the payload it leaves in the bucket, else the
     cycle's constant loads. The cosines and sines of the DH angles (C{j}, S{j}) are computed
     once per stage and shared by the closed forms and the moment arms; `model_cs` / `unit_cs`:
-    the controller's model / the unit payload has the plant's angle offsets, so shares them too."""
+    the controller's model / the unit payload has the plant's angle offsets, so shares them too.
+    `zeros`: the (row, column) entries of M that are exact zeros of the closed forms (the
+    plant's and the unit payload's), which the solve for more than 3 joints leaves out."""
     k = n - 3
     J, C3 = range(n), range(3)
+    # the entries of M the solve reads (all for 3 joints: the adjugate)
+    M = [(r, c) for r in J for c in J if n == 3 or (r, c) not in zeros]
     L: list[str] = []
 
     def emit(ind, *lines):
@@ -253,10 +259,10 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
                     if unit_cs
                     else f"    ou = dyn_unit({names(p)}, {names(v)}, gx, gy, gz)"
                 ),
-                *(f"    A{r}{c} = o[{r * n + c}] + mass * ou[{r * n + c}]" for r in J for c in J),
+                *(f"    A{r}{c} = o[{r * n + c}] + mass * ou[{r * n + c}]" for r, c in M),
                 *(f"    b{j} = o[{n * n + j}] + mass * ou[{n * n + j}]" for j in J),
                 "else:",
-                *(f"    A{r}{c} = o[{r * n + c}]" for r in J for c in J),
+                *(f"    A{r}{c} = o[{r * n + c}]" for r, c in M),
                 *(f"    b{j} = o[{n * n + j}]" for j in J),
             )
         else:
@@ -268,7 +274,7 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
                 f"    tg0, tg1, tg2 = tip_force_torques_cs({PLANAR}, la0, la1, la2, sfx, sfy)",
                 "else:",
                 "    sfx = sfy = tg0 = tg1 = tg2 = 0.0",
-                *(f"A{r}{c} = o[{r * n + c}]" for r in J for c in J),
+                *(f"A{r}{c} = o[{r * n + c}]" for r, c in M),
                 *(f"b{j} = o[{n * n + j}]" for j in J),
             )
         for j in J:
@@ -291,14 +297,22 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
             emit(ind, *_CRAMER3.format(a0=a.format(j=0), a1=a.format(j=1),
                                        a2=a.format(j=2)).strip().splitlines())  # fmt: skip
             return
-        # Gaussian elimination on the symmetric positive definite M, no pivoting
+        # Gaussian elimination on the symmetric positive definite M, no pivoting; the exact
+        # zeros (and what they would add: exact zeros) left out, fill-in tracked
+        zero = set(zeros)
         for r in J:
             for j in range(r + 1, n):
+                if (j, r) in zero:
+                    continue
                 emit(ind, f"fac = A{j}{r} / A{r}{r}")
-                emit(ind, *(f"A{j}{c} -= fac * A{r}{c}" for c in range(r + 1, n)))
+                for c in (c for c in range(r + 1, n) if (r, c) not in zero):
+                    emit(ind, f"A{j}{c} = -fac * A{r}{c}" if (j, c) in zero
+                         else f"A{j}{c} -= fac * A{r}{c}")  # fmt: skip
+                    zero.discard((j, c))
                 emit(ind, f"e{j} -= fac * e{r}")
         for r in reversed(J):
-            terms = "".join(f" - A{r}{c} * {a.format(j=c)}" for c in range(r + 1, n))
+            terms = "".join(f" - A{r}{c} * {a.format(j=c)}" for c in range(r + 1, n)
+                            if (r, c) not in zero)  # fmt: skip
             emit(ind, f"{a.format(j=r)} = (e{r}{terms}) / A{r}{r}")
 
     emit(0, "@_jit", "def run(a, out):")
@@ -314,8 +328,14 @@ def _kernel_source(n: int, soil: bool, model_cs: bool = True, unit_cs: bool = Tr
         emit(1, f"{names(name + '{j}', C3)} = {names(arr + '[{j}]', C3)}")
     emit(1, *(f"icp{c} = 1.0 / min(pu{c}, pl{c})" for c in C3))
     emit(1, *(f"ad{c}, qa{c} = 0.0, q{k + c}" for c in C3))  # no arm computed yet
-    emit(1, "f0 = f1 = f2 = 0.0", "pay = pay_0", "mob = 0.0", "warm = cwarm = swarm = np.nan",
-         "dumped = 0.0")
+    emit(
+        1,
+        "f0 = f1 = f2 = 0.0",
+        "pay = pay_0",
+        "mob = 0.0",
+        "warm = cwarm = swarm = np.nan",
+        "dumped = 0.0",
+    )
     emit(1, *(f"k{x} = keep[{c}]" for c, x in enumerate(RECORDED)))
     # the outcome statistics, accumulated over the samples (stats_layout)
     emit(1, names("em{j}") + " = " + names("np.nan"), names("ns{j}") + " = " + names("0"),
@@ -486,8 +506,24 @@ def _module_source(plant, model, unit, on_disk: bool) -> str:
     unit_cs = unit is None or same_offsets[-1]
     parts.append(tracing.sincos_source("_sjit").strip())
     parts.append(_TURNED.strip())
-    parts.append(_kernel_source(plant.n, unit is not None, model_cs, unit_cs))
+    zeros = _zero_entries(parts, "dyn_plant", plant.n)
+    if unit is not None:
+        zeros &= _zero_entries(parts, "dyn_unit", plant.n)
+    parts.append(_kernel_source(plant.n, unit is not None, model_cs, unit_cs, zeros))
     return "\n\n\n".join(parts) + "\n"
+
+
+def _zero_entries(parts: list[str], name: str, n: int) -> frozenset:
+    """The (row, column) entries of M that {name}_cs among the sources `parts` returns as the
+    literal 0.0 (the traced recursion prunes exact zeros: the 4-DOF presets' swing row and
+    column); none if its return is not one tuple of names and numbers."""
+    head = f"def {name}_cs("
+    src = next((p for p in parts if head in p), "")
+    ret = src.rstrip().splitlines()[-1].strip() if src else ""
+    if not (ret.startswith("return (") and ret.endswith(")")):
+        return frozenset()
+    items = [x.strip() for x in ret[len("return (") : -1].split(",")]
+    return frozenset((i // n, i % n) for i in range(n * n) if i < len(items) and items[i] == "0.0")
 
 
 #: LLVM's fast-math flags the torque kernel is compiled with: contraction into fused
