@@ -488,3 +488,47 @@ def test_traced_closed_forms_equal_the_dynamics(name, request):
         np.testing.assert_allclose(bias, bias_ref, rtol=0, atol=1e-12 * np.abs(bias_ref).max())
         grav = np.array(ns["grav"](*cs, *m.gravity))
         np.testing.assert_allclose(grav, g_ref, rtol=0, atol=1e-12 * np.abs(g_ref).max())
+
+
+@pytest.mark.parametrize("model", ["mckyes", "balovnev", "zelenin", "constant"])
+def test_kernel_cutting_force_cs_equals_cutting_force(mini, model):
+    """The torque kernel's cutting force from the rake's unit vector (cutting_force_cs, run as
+    plain Python: no atan2 and no sines and cosines inside the clamp range, Newton turning the
+    warm angle's cosine and sine) equals cutting_force at the rake's angle, inside the clamp
+    range and outside it (where the force is scaled and the rake held), cold and warm, to
+    1e-12 relative (Newton's two searches differ by rounding only); the failure angle to 1e-9
+    rad, its cosine and sine to 1e-12."""
+    soil = (backhoe.ResistiveForce(3000.0, 0.1, 0.2) if model == "constant"
+            else backhoe.soil.load_soil("loam"))  # fmt: skip
+    P = kernel_soil.soil_parameters(model, soil, 0, mini.bucket, 0.5)
+    d, q = 0.2, 1.5e3
+    for alpha in np.radians([5.0, 20.0, 20.5, 35.0, 60.0, 89.9, 90.0, 100.0, 150.0]):
+        ka, za = math.cos(alpha), math.sin(alpha)
+        want = kernel_soil.cutting_force(P, d, alpha, q, math.nan)
+        got = kernel_soil.cutting_force_cs(P, d, ka, za, q, math.nan, math.nan, math.nan)
+        warm = want[2] + 0.5 * kernel_soil.GRID_H  # a previous angle half a grid step off
+        want_w = kernel_soil.cutting_force(P, d, alpha, q, warm)
+        got_w = kernel_soil.cutting_force_cs(P, d, ka, za, q, warm, math.cos(warm), math.sin(warm))
+        for w, g in ((want, got), (want_w, got_w)):
+            assert g[:2] == pytest.approx(w[:2], rel=1e-12, abs=1e-9, nan_ok=True)
+            assert model == "zelenin" or np.all(np.isfinite(g[:2]))  # (no Zelenin numbers)
+            if model == "mckyes":
+                assert g[2] == pytest.approx(w[2], abs=1e-9)
+                assert g[3:] == pytest.approx((math.cos(w[2]), math.sin(w[2])), abs=1e-12)
+            else:
+                assert math.isnan(g[2]) and math.isnan(w[2])
+
+
+def test_kernel_solve_leaves_out_exact_zeros_of_the_mass_matrix(swing):
+    """The entries of M the 4-DOF solve leaves out (the exact zeros of the traced closed forms of
+    the plant and of the unit payload, zero_entries) are exact zeros of backhoe.mass_matrix at random states,
+    for both: the swing row and column off the diagonal."""
+    unit = backhoe.sim.plant.payload_unit(swing)
+    rng = np.random.default_rng(20261217)
+    q = rng.uniform(-np.pi, np.pi, (50, swing.n))
+    for m in (swing, unit):
+        zeros = codegen.zero_entries(m)
+        assert zeros == {(0, 1), (0, 2), (0, 3), (1, 0), (2, 0), (3, 0)}
+        M = backhoe.mass_matrix(m, q)
+        for r, c in zeros:
+            assert np.all(M[:, r, c] == 0.0)

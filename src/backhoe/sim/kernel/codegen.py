@@ -506,19 +506,28 @@ def _module_source(plant, model, unit, on_disk: bool) -> str:
     unit_cs = unit is None or same_offsets[-1]
     parts.append(tracing.sincos_source("_sjit").strip())
     parts.append(_TURNED.strip())
-    zeros = _zero_entries(parts, "dyn_plant", plant.n)
-    if unit is not None:
-        zeros &= _zero_entries(parts, "dyn_unit", plant.n)
+    zeros = frozenset()  # the exact zeros of M shared by the plant and the unit payload
+    if plant.n > 3 and TRACED.get(plant.n, True):
+        src = {name: next(p for p in parts if f"def {name}_cs(" in p)
+               for name in ("dyn_plant", "dyn_unit") if name == "dyn_plant" or unit is not None}  # fmt: skip
+        zeros = frozenset.intersection(*(_zeros_of(x, plant.n) for x in src.values()))
     parts.append(_kernel_source(plant.n, unit is not None, model_cs, unit_cs, zeros))
     return "\n\n\n".join(parts) + "\n"
 
 
-def _zero_entries(parts: list[str], name: str, n: int) -> frozenset:
-    """The (row, column) entries of M that {name}_cs among the sources `parts` returns as the
-    literal 0.0 (the traced recursion prunes exact zeros: the 4-DOF presets' swing row and
-    column); none if its return is not one tuple of names and numbers."""
-    head = f"def {name}_cs("
-    src = next((p for p in parts if head in p), "")
+def zero_entries(machine) -> frozenset:
+    """The (row, column) entries of M that the kernel's closed forms for `machine` return as
+    the literal 0.0 (the traced recursion, used beyond 3 joints, prunes exact zeros: the 4-DOF
+    presets' swing row and column); none for 3 joints (the adjugate reads them all)."""
+    n = machine.n
+    if n == 3 or not TRACED.get(n, True):
+        return frozenset()
+    return _zeros_of("\n".join(tracing.closed_form_lines(machine, "m_cs", "dynamics")), n)
+
+
+def _zeros_of(src: str, n: int) -> frozenset:
+    """zero_entries from the source of a closed-form function (its last line returns the tuple
+    M row-major, C qd + G); none if that line is not one tuple."""
     ret = src.rstrip().splitlines()[-1].strip() if src else ""
     if not (ret.startswith("return (") and ret.endswith(")")):
         return frozenset()

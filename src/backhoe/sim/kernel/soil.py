@@ -417,20 +417,27 @@ def cutting_force_cs(P, d, ka, za, q, warm, cw, sw):
     """cutting_force (Newton's warm search) at the rake alpha given by (ka, za) = (cos alpha,
     sin alpha) (unit to rounding, za > 0), and (cw, sw) the cosine and sine of `warm`: (H, V,
     failure angle, its cosine, its sine) [N, N, rad, -, -]. Inside the rake's clamp range
-    McKyes takes no sine or cosine of the rake or of a warm failure angle and Balovnev none of
-    the rake; outside it, and for Zelenin, cutting_force at atan2(za, ka), as before."""
+    McKyes takes no sine or cosine, of the rake or of a warm failure angle, and Balovnev only
+    the rake's atan2; outside it, as cutting_force, the rake from atan2 scales the force and is
+    held at the range's end."""
     model = int(P[_MODEL])
-    if model == CONSTANT:  # the rake does not enter
-        return P[_CF] * math.cos(P[_CSPLIT]), P[_CF] * math.sin(P[_CSPLIT]), math.nan, 0.0, 0.0
-    if not (RAKE_COS_MAX <= ka <= RAKE_COS_MIN) or model == ZELENIN:  # the clamp acts
+    if model == CONSTANT or model == ZELENIN:  # no search
         H, V, beta = cutting_force(P, d, math.atan2(za, ka), q, warm, True)
-        return H, V, beta, math.cos(beta), math.sin(beta)
+        return H, V, beta, math.nan, math.nan
+    scale, alpha = 1.0, math.nan
+    if not (RAKE_COS_MAX <= ka <= RAKE_COS_MIN):  # the clamp acts (cos falls over (0, pi))
+        alpha = math.atan2(za, ka)
+        scale = max(min(alpha / RAKE_MIN, (math.pi - alpha) / (math.pi - RAKE_MAX), 1.0), 0.0)
+        alpha = min(max(alpha, RAKE_MIN), RAKE_MAX)
+        ka, za = math.cos(alpha), math.sin(alpha)
     w, g, c = P[_WIDTH], P[_GAMMA], P[_C]
     cot_a = ka / za
     cad = ka * P[_DELTA_C] - za * P[_DELTA_S]  # cos and sin of alpha + delta
     sad = za * P[_DELTA_C] + ka * P[_DELTA_S]
     if model == BALOVNEV:
-        return balovnev_force(P, d, math.atan2(za, ka), cot_a, cad / sad, q)
+        alpha = math.atan2(za, ka) if math.isnan(alpha) else alpha
+        fh = scale * balovnev_force(P, d, alpha, cot_a, q)
+        return fh, -fh * (cad / sad), math.nan, math.nan, math.nan
     cph, sph, ph, ca = P[_PHI_C], P[_PHI_S], P[_PHI], P[_CA]
     beta = f = cb = sb = math.nan
     if math.isfinite(warm):  # F = w d f: the objective is F / (w d)
@@ -449,12 +456,12 @@ def cutting_force_cs(P, d, ka, za, q, warm, cw, sw):
         F = F + w * ca * d * ((1.0 - cot_a * cot_bp) / D)
         F = F + w * q * d * ((cot_a + cot_b) / D)
     along = w * ca * d  # the adhesion force along the blade (soil.models)
-    return F * sad + along * cot_a, -F * cad + along, beta, cb, sb
+    return scale * (F * sad + along * cot_a), scale * (-F * cad + along), beta, cb, sb
 
 
 @jitable
-def balovnev_force(P, d, alpha, cot_a, cot_ad, q):
-    """Balovnev's (H, V, NaN, NaN, NaN) inside the rake's clamp range, as cutting_force."""
+def balovnev_force(P, d, alpha, cot_a, q):
+    """Balovnev's horizontal force [N] before the clamp's scale, as cutting_force."""
     g, w, ph, de = P[_GAMMA], P[_WIDTH], P[_PHI], P[_DELTA]
     ka, k0, ccot, td = P[_B_KA], P[_B_K0], P[_B_CCOT], P[_B_TD]  # soil_parameters
     e, s, ls = P[_EDGE_T], P[_SIDE_T], P[_SIDE_L]
@@ -465,7 +472,7 @@ def balovnev_force(P, d, alpha, cot_a, cot_ad, q):
     t2 = t2 * passive(P[_B_A2], g * e_in / 2 + q + g * d * ka, ccot)
     t3 = 2 * s * d * passive(P[_B_A3], g * d / 2 + q, ccot)
     t3 = t3 + 4 * ls * d * (k0 * (g * d / 2 + q) * td + P[_CA])
-    return t1 + t2 + t3, -(t1 + t2 + t3) * cot_ad, math.nan, math.nan, math.nan
+    return t1 + t2 + t3
 
 
 @jitable
