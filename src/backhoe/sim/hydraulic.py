@@ -13,6 +13,7 @@ the kernel's finite-difference Jacobian, the controller evaluated continuously.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections import namedtuple
@@ -48,7 +49,7 @@ from backhoe.soil.interaction import MOBILISATION_DISTANCE
 __all__ = [
     "HYDRAULIC_CONTROLLERS", "HYDRAULIC_INTEGRATORS", "SERVO_GAINS", "HydArgs", "HydOut",
     "pack", "holding_pressures", "HydraulicRecording", "run_hydraulic", "energy_audit", "entries",
-    "ENERGY_TERMS",
+    "ENERGY_TERMS", "HYDRAULIC_RECORDABLE", "recorded_hydraulic", "relief_acted",
 ]  # fmt: skip
 
 HYDRAULIC_CONTROLLERS = ("valve-servo",)
@@ -58,18 +59,50 @@ HYDRAULIC_INTEGRATORS = ("ros2", "solve_ivp")
 # feedforward load-independent, and velocity feedback through the lagged spool rang in tests);
 # kx [-] on the measured spool position
 SERVO_GAINS = {"kp": 10.0, "kv": 0.0, "kx": 0.0}
+#: the hydraulic run's own time series simulate(record=...) can keep, besides
+#: backhoe.sim.setup.RECORDABLE (SimulationResult's field names)
+HYDRAULIC_RECORDABLE = ("pressure", "spool", "spool_command", "pump_pressure", "pump_flow",
+                        "relief_flow", "power")  # fmt: skip
+#: the kernel output (HydOut) each recordable series is read from
+_SOURCE = dict(
+    q="Y", qd="Y", qdd="QDD", tau="AUX", tau_command="AUX", cylinder_force="AUX",
+    soil_force="AUX", payload_volume="Y", pressure="Y", spool="Y", spool_command="XC",
+    pump_pressure="AUX", pump_flow="AUX", relief_flow="AUX", power="AUX",
+)  # fmt: skip
 
 HydArgs = namedtuple(
     "HydArgs",
     "G C TP TF TN off geo g la visc coul eps stops lo hi sk sc soil P px py capacity density DF"
-    " loads FL T qref qdref ql qdl U mode hold cols y0",
+    " loads FL T qref qdref ql qdl U mode hold cols y0 track tol",
 )
-HydOut = namedtuple("HydOut", "Y QDD XC AUX")
+#: the kernel's outputs: Y (N, NY), QDD (N, 3), XC (N, 3), AUX (N, NAUX), each with one row
+#: when left out of the recording (written over), and ST (stats_layout(3)) the outcome
+#: statistics it counts over the samples it runs
+HydOut = namedtuple("HydOut", "Y QDD XC AUX ST")
 Work = namedtuple(
     "Work",
     "M b Mu bu e k_in p_fed comp sd warm yp fp aux2 J W piv k1 k2 y1 f1 r y f0 aux xc xc2"
     " dumped fl Msave bsave keep reuse kS regime jrec fo",
 )
+
+
+def recorded_hydraulic(record) -> dict:
+    """simulate's `record` for a hydraulic run ("all", "outcomes" or a list of names from
+    RECORDABLE and HYDRAULIC_RECORDABLE) as {name: kept}."""
+    names = setup.RECORDABLE + HYDRAULIC_RECORDABLE
+    what = f'`record` must be "all", "outcomes" or a list of names from {names}'
+    if isinstance(record, str):
+        if record not in ("all", "outcomes"):
+            raise InputError(f"{what}; got {record!r}")
+        return {name: record == "all" for name in names}
+    try:
+        listed = list(record)
+    except TypeError:
+        raise InputError(f"{what}; got {record!r}") from None
+    unknown = [x for x in listed if x not in names]
+    if unknown:
+        raise InputError(f"`record` names {unknown}, which are not among {names}")
+    return {name: name in listed for name in names}
 
 
 def work() -> Work:
@@ -247,7 +280,10 @@ def energy_audit(machine, t, q, qd, payload, density, power) -> dict:
 class HydraulicRecording:
     """Rollout-major outputs of a hydraulic run (B rollouts, N samples): Y (B, N, NY) the state,
     QDD (B, N, 3), XC (B, N, 3) spool commands, AUX (B, N, NAUX) (backhoe.sim.kernel.hydraulic),
-    F (B, N, 3) tip force in the base frame [N]; ``N`` samples were run; ``ok`` (B,)."""
+    F (B, N, 3) tip force in the base frame [N], each with one row when left out of the
+    recording; ``N`` samples were run; ``ok`` (B,); ST (B, stats_layout(3)) the kernel's
+    outcome statistics over each rollout's ``ran`` (B,) samples, or None (then the outcomes
+    come from the arrays)."""
 
     Y: np.ndarray
     QDD: np.ndarray
@@ -257,6 +293,8 @@ class HydraulicRecording:
     N: int
     ok: np.ndarray
     message: str = "ok"
+    ST: np.ndarray | None = None
+    ran: np.ndarray | None = None
 
 
 def _rigid_numpy(machine):
@@ -332,23 +370,34 @@ def args_for(hrun, j: int) -> HydArgs:
         T=f(hrun.t_grid, float), qref=f(ref.q if ref is not None else np.zeros((N, 3)), float),
         qdref=f(ref.qd if ref is not None else np.zeros((N, 3)), float), ql=np.zeros(3),
         qdl=np.zeros(3), U=f(hrun.spool_table(j), float), mode=hrun.mode, hold=bool(hrun.hold),
-        cols=cols, y0=y0,
+        cols=cols, y0=y0, track=hrun.tracking_tolerance is not None,
+        tol=math.inf if hrun.tracking_tolerance is None else float(hrun.tracking_tolerance),
     )  # fmt: skip
 
 
 def run_hydraulic(hrun) -> HydraulicRecording:
     """Run every rollout of a prepared hydraulic run with its integrator."""
     B, N = hrun.B, hrun.t_grid.size
+    keep = hrun.record
+    radau = hrun.integrator == "solve_ivp"  # writes every row from Python and counts nothing
+
+    def rows(source):
+        return N if radau or any(keep[k] for k, s in _SOURCE.items() if s == source) else 1
+
+    ST = np.zeros((B, hk.S_SIZE))
+    ST[:, hk.S_ERR : hk.S_ERR + 3], ST[:, hk.S_FIRST] = np.nan, -1.0  # np.fmax's start; none
     rec = HydraulicRecording(
-        Y=np.zeros((B, N, hk.NY)), QDD=np.zeros((B, N, 3)), XC=np.zeros((B, N, 3)),
-        AUX=np.zeros((B, N, hk.NAUX)), F=np.zeros((B, N, 3)), N=N, ok=np.ones(B, dtype=bool),
+        Y=np.zeros((B, rows("Y"), hk.NY)), QDD=np.zeros((B, rows("QDD"), 3)),
+        XC=np.zeros((B, rows("XC"), 3)), AUX=np.zeros((B, rows("AUX"), hk.NAUX)),
+        F=np.zeros((B, N if keep["soil_force"] else 1, 3)), N=N, ok=np.ones(B, dtype=bool),
+        ST=ST, ran=np.zeros(B, dtype=np.int64),
     )  # fmt: skip
     unit = hrun.plant.unit if hrun.soil is not None else None
     run, evaluate = entries(hrun.machine, unit)
 
     def rollout(j):
         a = args_for(hrun, j)
-        out = HydOut(rec.Y[j], rec.QDD[j], rec.XC[j], rec.AUX[j])
+        out = HydOut(rec.Y[j], rec.QDD[j], rec.XC[j], rec.AUX[j], rec.ST[j])
         if hrun.integrator == "solve_ivp":
             return _run_radau(hrun, j, a, out, evaluate)
         if hrun.mode == 3:
@@ -368,14 +417,18 @@ def run_hydraulic(hrun) -> HydraulicRecording:
     messages = [m for _, m in results]
     shortest = int(ran.min())
     rec.ok[:] = ran >= N
+    rec.ran[:] = ran
     msg = next((m for m in messages if m), None)
     if shortest < N:
         rec.N = shortest
         rec.message = msg or f"the state became non-finite at t = {hrun.t_grid[shortest]:.4f} s"
-    fs = rec.AUX[:, :, hk.A_SFX : hk.A_SFY + 1]
-    for j in range(B):
-        q = rec.Y[j, :, hk.IQ : hk.IQ + 3]
-        rec.F[j] = np.einsum("nij,nj->ni", plane_axes(hrun.machine, q), fs[j])
+    if radau or (shortest < N and all(keep.values())):  # the outcomes of the arrays cut at N
+        rec.ST = None
+    if keep["soil_force"]:
+        fs = rec.AUX[:, :, hk.A_SFX : hk.A_SFY + 1]
+        axes = plane_axes(hrun.machine, np.zeros((N, 3)))  # the base's: a 3-joint machine
+        for j in range(B):
+            rec.F[j] = np.einsum("nij,nj->ni", axes, fs[j])
     return rec
 
 
@@ -532,6 +585,7 @@ class HydRun:
     log: object = None
     force_limits: bool = True
     _table: np.ndarray | None = None
+    record: dict = dataclasses.field(default_factory=lambda: recorded_hydraulic("all"))
 
     @property
     def B(self) -> int:
@@ -592,9 +646,11 @@ class HydRun:
 
 def prepare_hydraulic(machine, cycle, controller, soil, dt, integrator, *, gains, soil_model,
                       terrain, q0, qd0, duration, end_stops, hold, cycle_loads, oversample,
-                      rtol, atol, tracking_tolerance, pressure0, force_limits) -> HydRun:  # fmt: skip
+                      rtol, atol, tracking_tolerance, pressure0, force_limits,
+                      record="all") -> HydRun:  # fmt: skip
     """Check the arguments of simulate(actuation="hydraulic") and build the run."""
     check_hydraulic_machine(machine)
+    keep = recorded_hydraulic(record)
     integrator = "ros2" if integrator is None else integrator
     if integrator not in HYDRAULIC_INTEGRATORS:
         raise InputError(
@@ -658,7 +714,7 @@ def prepare_hydraulic(machine, cycle, controller, soil, dt, integrator, *, gains
         cycle_loads=bool(cycle_loads), rtol=rtol, atol=atol,
         tracking_tolerance=tracking_tolerance if ref is not None and mode != 0 else None,
         dt=dt, gains=gains_list, mode=mode,
-        controller=controller, log=log, force_limits=bool(force_limits),
+        controller=controller, log=log, force_limits=bool(force_limits), record=keep,
     )  # fmt: skip
     for g in gains_list:
         _servo_gains(g)
@@ -746,9 +802,10 @@ def _initial_pressures(machine, pressure0, q, B) -> np.ndarray:
 # --------------------------------------------------------------------------------------------
 
 
-def _relief_acted(hrun, rec) -> np.ndarray:
+def relief_acted(hrun, rec) -> np.ndarray:
     """(B, N, 3): a port relief passed flow, or the pump destroked at its pressure cut-off while
-    this cylinder's fed chamber carried the highest load (the function stalled at relief)."""
+    this cylinder's fed chamber carried the highest load (the function stalled at relief). The
+    kernel counts the same per sample (backhoe.sim.kernel.hydraulic.count)."""
     aux, Y = rec.AUX, rec.Y
     port = aux[:, :, hk.A_RELIEF : hk.A_RELIEF + 3] > 1e-9  # m^3/s
     pump = hrun.machine.circuit.pump
@@ -756,27 +813,44 @@ def _relief_acted(hrun, rec) -> np.ndarray:
     p_fed = np.where(x > 0, Y[:, :, hk.IPC : hk.IPC + 3], Y[:, :, hk.IPR : hk.IPR + 3])
     fed = np.where(x != 0, p_fed, -np.inf)
     highest = fed >= np.max(fed, axis=2, keepdims=True) - 1.0
-    cut = pump.max_pressure - pump.compensator_band
+    cut = math.inf if pump.max_pressure is None else pump.max_pressure - pump.compensator_band
     stalled = (aux[:, :, hk.A_PP] > cut)[..., None] & highest & (x != 0)
     main = (aux[:, :, hk.A_MAIN] > 1e-9)[..., None] & highest & (x != 0)
     return port | stalled | main
 
 
-def hydraulic_result(hrun, rec):
-    """The SimulationResult of a hydraulic run."""
-    N, B = rec.N, hrun.B
-    Y, AUX = rec.Y[:, :N], rec.AUX[:, :N]
+def _outcomes(hrun, rec, like, t):
+    """The outcomes: from the kernel's statistics when it counted them, else from the arrays;
+    without a reference or a tracking tolerance (a passive run) tracking is not checked."""
+    tracked = hrun.tracking_tolerance is not None
+    if like.stats is not None:
+        out = outcomes_of(like, hrun, t)
+        if not tracked:
+            out = dataclasses.replace(out, tracking_ok=None, tracking_error_max=None)
+        return out
+    run = hrun if tracked else dataclasses.replace(hrun, ref=None)
+    return outcomes_of(like, run, t, acted=relief_acted(hrun, rec))
 
-    def shape(x):
+
+def hydraulic_result(hrun, rec):
+    """The SimulationResult of a hydraulic run; the series left out of the recording
+    (hrun.record) are None."""
+    N, B = rec.N, hrun.B
+    Y, AUX, QDD, XC, F = rec.Y[:, :N], rec.AUX[:, :N], rec.QDD[:, :N], rec.XC[:, :N], rec.F[:, :N]
+    keep = hrun.record
+
+    def shape(name, x):
+        if not keep[name]:
+            return None
         return x[0] if hrun.single else x
 
     q, qd = Y[..., hk.IQ : hk.IQ + 3], Y[..., hk.IV : hk.IV + 3]
     tau = AUX[..., hk.A_TAU : hk.A_TAU + 3]
     f = AUX[..., hk.A_F : hk.A_F + 3]
-    like = Recording(q=q, qd=qd, qdd=rec.QDD[:, :N], tau=tau, cmd=tau, f=f, F=rec.F[:, :N],
-                     V=Y[..., hk.IPAY], N=N, ok=rec.ok.copy(), message=rec.message)  # fmt: skip
+    like = Recording(q=q, qd=qd, qdd=QDD, tau=tau, cmd=tau, f=f, F=F, V=Y[..., hk.IPAY], N=N,
+                     ok=rec.ok.copy(), message=rec.message, stats=rec.ST, ran=rec.ran)  # fmt: skip
     t = hrun.t_grid[:N]
-    out = outcomes_of(like, hrun, t, acted=_relief_acted(hrun, rec))
+    out = _outcomes(hrun, rec, like, t)
     ref = hrun.ref.traj if hrun.ref is not None else None
 
     def reference(x):
@@ -786,24 +860,32 @@ def hydraulic_result(hrun, rec):
 
     pressure = np.stack([Y[..., hk.IPC : hk.IPC + 3], Y[..., hk.IPR : hk.IPR + 3]], axis=-1)
     density = hrun.plant.density if hrun.soil is not None else 0.0
+    power = AUX[..., hk.A_POW : hk.A_POW + len(hk.POWER_NAMES)]
+    needs = [k for k in ("q", "qd", "payload_volume", "power") if not keep[k]]
 
     def audit(result):
+        if needs:
+            raise InputError(f"the energy audit needs {needs}, which simulate(record=...) left "
+                             'out; record them (record="all" or a list with q, qd, '
+                             "payload_volume and power)")  # fmt: skip
         rows = []
         for j in range(B):
             d = float(np.ravel(density)[j] if np.ndim(density) else density)
-            rows.append(energy_audit(hrun.machine, t, q[j], qd[j], Y[j, :, hk.IPAY], d,
-                                     AUX[j, :, hk.A_POW : hk.A_POW + len(hk.POWER_NAMES)]))  # fmt: skip
+            rows.append(energy_audit(hrun.machine, t, q[j], qd[j], Y[j, :, hk.IPAY], d, power[j]))
         return rows[0] if hrun.single else rows
 
     return SimulationResult(
-        t=t, q=shape(q), qd=shape(qd), qdd=shape(rec.QDD[:, :N]), tau=shape(tau),
-        tau_command=shape(tau), q_ref=reference(None if ref is None else ref.q),
-        qd_ref=reference(None if ref is None else ref.qd), cylinder_force=shape(f),
-        soil_force=shape(rec.F[:, :N]), payload_volume=shape(Y[..., hk.IPAY]),
-        _machine=hrun.machine, end_stop_events=[], success=bool(np.all(out.success)),
-        message=rec.message, outcomes=out, actuation="hydraulic", pressure=shape(pressure),
-        spool=shape(Y[..., hk.IX : hk.IX + 3]), spool_command=shape(rec.XC[:, :N]),
-        pump_pressure=shape(AUX[..., hk.A_PP]), pump_flow=shape(AUX[..., hk.A_QP]),
-        relief_flow=shape(AUX[..., hk.A_RELIEF : hk.A_RELIEF + 3]),
-        power=shape(AUX[..., hk.A_POW : hk.A_POW + len(hk.POWER_NAMES)]), _audit=audit,
+        t=t, q=shape("q", q), qd=shape("qd", qd), qdd=shape("qdd", QDD), tau=shape("tau", tau),
+        tau_command=shape("tau_command", tau), q_ref=reference(None if ref is None else ref.q),
+        qd_ref=reference(None if ref is None else ref.qd),
+        cylinder_force=shape("cylinder_force", f), soil_force=shape("soil_force", F),
+        payload_volume=shape("payload_volume", Y[..., hk.IPAY]), _machine=hrun.machine,
+        end_stop_events=[], success=bool(np.all(out.success)), message=rec.message,
+        outcomes=out, actuation="hydraulic", pressure=shape("pressure", pressure),
+        spool=shape("spool", Y[..., hk.IX : hk.IX + 3]),
+        spool_command=shape("spool_command", XC),
+        pump_pressure=shape("pump_pressure", AUX[..., hk.A_PP]),
+        pump_flow=shape("pump_flow", AUX[..., hk.A_QP]),
+        relief_flow=shape("relief_flow", AUX[..., hk.A_RELIEF : hk.A_RELIEF + 3]),
+        power=shape("power", power), _audit=audit,
     )  # fmt: skip

@@ -155,7 +155,10 @@ def simulate(
         cylinder_force, soil_force, payload_volume). The others are None in the result. The
         outcomes are the same either way: the compiled kernel computes them over every sample
         as it runs (so a lean run writes no large arrays), the numpy path from its full
-        recording. actuation="torque" only.
+        recording. With actuation="hydraulic" also the names of
+        backhoe.sim.hydraulic.HYDRAULIC_RECORDABLE (pressure, spool, spool_command,
+        pump_pressure, pump_flow, relief_flow, power); the energy audit needs q, qd,
+        payload_volume and power.
 
     Returns
     -------
@@ -234,15 +237,14 @@ def _result(run, rec) -> SimulationResult:
 def _hydraulic(machine, cycle, controller, soil, dt, integrator, *, model, noise, fast, record,
                **kw):  # fmt: skip
     """simulate(actuation="hydraulic"): the circuit drives the cylinders."""
-    if not (isinstance(record, str) and record == "all"):
-        raise InputError('`record` is for actuation="torque"; the hydraulic run records all')
     if model is not None:
         raise InputError("`model` is for the torque controllers; the valve servo uses none")
     if noise:
         raise InputError('`noise` is not modelled with actuation="hydraulic"')
     if fast:
         raise InputError('`fast` is for actuation="torque" (the hydraulic run picks its kernel)')
-    run = hyd.prepare_hydraulic(machine, cycle, controller, soil, dt, integrator, **kw)
+    run = hyd.prepare_hydraulic(machine, cycle, controller, soil, dt, integrator, record=record,
+                                **kw)  # fmt: skip
     with np.errstate(all="ignore"):
         rec = hyd.run_hydraulic(run)
     return hyd.hydraulic_result(run, rec)

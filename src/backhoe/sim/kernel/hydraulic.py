@@ -94,6 +94,8 @@ POWER_NAMES = (
     26,
 )
 NAUX = 27
+# ST[...]: the outcome statistics (backhoe.sim.recording.stats_layout(3))
+S_ERR, S_STOPS, S_FORCES, S_FIRST, S_NONFIN, S_SIZE = 0, 3, 6, 9, 10, 11
 
 
 def rigid_plant(q, v, g, M, b):  # pragma: no cover - replaced where the body is compiled
@@ -630,8 +632,63 @@ def command(i, y, out, a):
 
 
 @jitable
+def count(i, y, f0, aux, a, st):
+    """Sample i's part of the outcome statistics st (backhoe.sim.recording.stats_layout(3)), as
+    backhoe.sim.result.outcomes_of computes them from the recorded arrays
+    (backhoe.sim.hydraulic.hydraulic_result): a non-finite output, the tracking error (with
+    a.track), the joints past their stroke ranges, and where a relief acted
+    (backhoe.sim.hydraulic.relief_acted: a port relief passed flow, or the pump was at its
+    cut-off or main relief while the cylinder's fed chamber carried the highest load)."""
+    fin = math.isfinite(aux[A_SFX]) and math.isfinite(aux[A_SFY])
+    for j in range(3):  # q, qd and the pressures are finite (sample checks them)
+        fin = fin and math.isfinite(f0[IV + j]) and math.isfinite(aux[A_TAU + j])
+        fin = fin and math.isfinite(aux[A_F + j])
+    if not fin:
+        st[S_NONFIN] += 1.0
+    bad = False
+    for j in range(3):
+        if a.track:
+            e = abs(a.qref[i, j] - y[IQ + j])
+            if e > st[S_ERR + j] or st[S_ERR + j] != st[S_ERR + j]:  # np.fmax
+                st[S_ERR + j] = e
+            if not (e <= a.tol):
+                bad = True
+        if y[IQ + j] > a.hi[j] or y[IQ + j] < a.lo[j]:
+            st[S_STOPS + j] += 1.0
+    if bad and st[S_FIRST] < 0.0:
+        st[S_FIRST] = i
+    G = a.G
+    pump = aux[A_PP] > G[G_PMAX] - G[G_BAND] or aux[A_MAIN] > 1e-9
+    top, nan = -math.inf, False  # the highest fed chamber pressure (np.max: NaN propagates)
+    fed = (-math.inf, -math.inf, -math.inf)
+    if pump:
+        fed = (fed_pressure(y, 0), fed_pressure(y, 1), fed_pressure(y, 2))
+        for c in range(3):
+            nan = nan or fed[c] != fed[c]
+            top = max(top, fed[c])
+    for c in range(3):
+        acted = aux[A_RELIEF + c] > 1e-9
+        if pump and not nan and y[IX + c] != 0.0 and fed[c] >= top - 1.0:
+            acted = True
+        if acted:
+            st[S_FORCES + c] += 1.0
+
+
+@jitable
+def fed_pressure(y, c):
+    """The pressure [Pa] of the chamber spool c feeds at y (cap when x > 0, else rod), -inf
+    when the spool is closed."""
+    x = y[IX + c]
+    if x == 0.0:
+        return -math.inf
+    return y[IPC + c] if x > 0 else y[IPR + c]
+
+
+@jitable
 def sample(i, a, out, ws):
-    """Record sample i of the rollout and step to i + 1; False when the state is not finite."""
+    """Record sample i of the rollout (into row i of each output in `out`, or its one row when
+    it has one: an output left out of the recording) and its outcome statistics (out.ST), and
+    step to i + 1; False when the state is not finite."""
     y, f0, aux, xc = ws.y, ws.f0, ws.aux, ws.xc
     for j in range(IX):
         if not math.isfinite(y[j]):
@@ -641,13 +698,19 @@ def sample(i, a, out, ws):
     if a.loads:  # the load at the step's start (RK4's stage 1 in the torque kernel)
         ws.fl[0], ws.fl[1] = a.FL[i, 0, 0], a.FL[i, 0, 1]
     hydraulic_rhs(y, xc, f0, aux, a, ws)
+    r = min(i, out.Y.shape[0] - 1)
     for j in range(NY):
-        out.Y[i, j] = y[j]
+        out.Y[r, j] = y[j]
+    r = min(i, out.QDD.shape[0] - 1)
     for j in range(3):
-        out.QDD[i, j] = f0[IV + j]
-        out.XC[i, j] = xc[j]
+        out.QDD[r, j] = f0[IV + j]
+    r = min(i, out.XC.shape[0] - 1)
+    for j in range(3):
+        out.XC[r, j] = xc[j]
+    r = min(i, out.AUX.shape[0] - 1)
     for j in range(NAUX):
-        out.AUX[i, j] = aux[j]
+        out.AUX[r, j] = aux[j]
+    count(i, y, f0, aux, a, out.ST)
     N = a.T.shape[0]
     if i == N - 1:
         return True
