@@ -46,6 +46,35 @@ NAMES = ("boom", "arm", "bucket")
 # --------------------------------------------------------------------------------------------
 
 
+def _same_outcomes(a, b):
+    """Every field of two Outcomes equal, exactly (NaN equal to NaN)."""
+    for name, x in vars(a).items():
+        y = getattr(b, name)
+        if x is None or y is None or name == "joint_names":
+            assert x == y, name
+        else:
+            np.testing.assert_array_equal(np.asarray(x), np.asarray(y), err_msg=name)
+
+
+@pytest.fixture(autouse=True)
+def counted_outcomes_are_the_recorded_ones(monkeypatch):
+    """Every hydraulic run of this file that the kernel counted (backhoe.sim.kernel.hydraulic.
+    count) and recorded in full: its outcomes equal outcomes_of on the recorded arrays with
+    the relief rule of backhoe.sim.hydraulic.relief_acted, exactly."""
+    real = hyd.hydraulic_result
+    checked = []
+
+    def hydraulic_result(hrun, rec):
+        result = real(hrun, rec)
+        if rec.ST is not None and all(hrun.record.values()):
+            _same_outcomes(result.outcomes, real(hrun, dataclasses.replace(rec, ST=None)).outcomes)
+            checked.append(hrun)
+        return result
+
+    monkeypatch.setattr(hyd, "hydraulic_result", hydraulic_result)
+    return checked
+
+
 def _areas(m):
     """(A_cap (3,), A_rod (3,)) [m^2] of each function (all `count` cylinders together)."""
     cyl = m.hydraulics.cylinders
@@ -573,3 +602,72 @@ def test_a_spool_log_without_a_function_drives_the_right_valves(mini, q_start):
         r = _hydraulic(mini, None, controller=log, q0=q_start, duration=0.2, integrator=integrator)
         np.testing.assert_array_equal(r.spool_command[-1], [0.0, 0.0, 0.5])
         assert r.spool[-1, 1] == 0.0 and r.spool[-1, 2] > 0.4
+
+
+# --------------------------------------------------------------------------------------------
+# 9. what is recorded: record="outcomes" and lists of series
+# --------------------------------------------------------------------------------------------
+
+
+def test_the_kernel_counts_in_the_layout_of_the_torque_kernel():
+    lay = backhoe.sim.recording.stats_layout(3)
+    assert (hk.S_ERR, hk.S_STOPS, hk.S_FORCES) == (0, 3, 6)
+    assert (lay["err_max"], lay["stops"], lay["forces"]) == (slice(0, 3), slice(3, 6), slice(6, 9))
+    assert (hk.S_FIRST, hk.S_NONFIN, hk.S_SIZE) == (lay["first"], lay["nonfinite"], lay["size"])
+
+
+LEAN_CASES = {
+    "work-cycle": ("work-cycle", dict(controller="valve-servo")),
+    "stall in loam": ("work-cycle", dict(controller="valve-servo", soil="loam",
+                                         terrain="flat:-0.6")),
+    "paper-dig gain sets": ("paper-dig", dict(controller="valve-servo", cycle_loads=False,
+                                              gains={"kp": [[5.0] * 3, [10.0] * 3, [40.0] * 3]})),
+    "passive on a cycle": ("paper-dig", dict(controller=None)),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", sorted(LEAN_CASES))
+def test_lean_and_full_runs_give_the_same_outcomes(
+    mini, case, counted_outcomes_are_the_recorded_ones
+):
+    """record="outcomes" (the kernel writes one row per output and counts the outcomes) against
+    the full recording, whose counted outcomes equal those of its arrays (the autouse check):
+    the same outcomes exactly; a list keeps its series bit for bit and leaves the others None."""
+    cycle, kw = LEAN_CASES[case]
+    full = _hydraulic(mini, cycle, **kw)
+    assert counted_outcomes_are_the_recorded_ones  # the full run was checked against its arrays
+    lean = _hydraulic(mini, cycle, record="outcomes", **kw)
+    _same_outcomes(lean.outcomes, full.outcomes)
+    assert lean.success == full.success
+    for name in ("q", "qdd", "pressure", "power", "soil_force", "spool_command"):
+        assert getattr(lean, name) is None, name
+    np.testing.assert_array_equal(lean.t, full.t)
+    some = _hydraulic(mini, cycle, record=["pressure", "spool_command", "soil_force"], **kw)
+    _same_outcomes(some.outcomes, full.outcomes)
+    for name in ("pressure", "spool_command", "soil_force"):
+        np.testing.assert_array_equal(getattr(some, name), getattr(full, name), err_msg=name)
+    for name in ("q", "qd", "tau", "cylinder_force", "pump_pressure", "power", "spool"):
+        assert getattr(some, name) is None, name
+
+
+def test_a_spool_log_run_without_a_reference_counts_no_tracking(mini, q_start):
+    log = _log(0.3, boom=0.5, arm=-0.4, bucket=0.9)
+    full = _hydraulic(mini, None, controller=log, q0=q_start, duration=0.3)
+    lean = _hydraulic(mini, None, controller=log, q0=q_start, duration=0.3, record="outcomes")
+    _same_outcomes(lean.outcomes, full.outcomes)
+    assert lean.outcomes.tracking_ok is None and lean.outcomes.tracking_error_max is None
+
+
+def test_what_a_lean_run_cannot_give_is_a_clear_error(mini):
+    r = _hydraulic(mini, "paper-dig", controller="valve-servo", record=["q", "qd", "pressure"])
+    with pytest.raises(
+        backhoe.InputError, match=r"energy audit needs \['payload_volume', 'power'\]"
+    ):
+        _ = r.energy_audit
+    lean = _hydraulic(mini, "paper-dig", controller="valve-servo", record="outcomes")
+    with pytest.raises(backhoe.InputError, match="the energy needs q and qd"):
+        _ = lean.energy
+    with pytest.raises(backhoe.InputError, match=r"`record` names \['flow'\], which are not"):
+        _hydraulic(mini, "paper-dig", controller="valve-servo", record=["q", "flow"])
+    with pytest.raises(backhoe.InputError, match=r'`record` must be "all", "outcomes"'):
+        _hydraulic(mini, "paper-dig", controller="valve-servo", record="some")
