@@ -73,7 +73,7 @@ _SOURCE = dict(
 HydArgs = namedtuple(
     "HydArgs",
     "G C TP TF TN off geo g la visc coul eps stops lo hi sk sc soil P px py capacity density DF"
-    " loads FL T qref qdref ql qdl U mode hold cols y0 track tol",
+    " loads FL T qref qdref ql qdl U mode hold cols y0 track tol SR",
 )
 #: the kernel's outputs: Y (N, NY), QDD (N, 3), XC (N, 3), AUX (N, NAUX), each with one row
 #: when left out of the recording (written over), and ST (stats_layout(3)) the outcome
@@ -372,6 +372,7 @@ def args_for(hrun, j: int) -> HydArgs:
         qdl=np.zeros(3), U=f(hrun.spool_table(j), float), mode=hrun.mode, hold=bool(hrun.hold),
         cols=cols, y0=y0, track=hrun.tracking_tolerance is not None,
         tol=math.inf if hrun.tracking_tolerance is None else float(hrun.tracking_tolerance),
+        SR=np.zeros((N if hrun.mode == MODES["valve-servo"] else 1, 6)),
     )  # fmt: skip
 
 

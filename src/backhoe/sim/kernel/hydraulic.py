@@ -566,6 +566,8 @@ def block_solve(W, piv, Jm, g, rhs, out, kS):
     factored I - g J_SS."""
     lu_solve(W, piv, rhs[IV : IV + NS], kS)
     for i in range(NY):
+        if IV <= i < IV + NS:  # S itself: kS below
+            continue
         acc = 0.0
         for j in range(NS):
             acc += Jm[i, IV + j] * kS[j]
@@ -585,14 +587,21 @@ def servo_law(y, qr, qdr, ql, qdl, out, a):
     the spool opening x_d (the overlap compensated through the opening table); plus kv (v -
     sdot) (velocity loop); the command is x_d + kx (x_d - x) on the measured spool x, which
     shortens the spool's lag to tau / (1 + kx) and crosses the overlap faster."""
-    G, C, TP, TF, TN = a.G, a.C, a.TP, a.TF, a.TN
     off, geo = a.off, a.geo
     s = cylinder_state(y[0] + off[0], y[1] + off[1], y[2] + off[2], geo)
     sr = cylinder_state(qr[0] + off[0], qr[1] + off[1], qr[2] + off[2], geo)
     sl = cylinder_state(ql[0] + off[0], ql[1] + off[1], ql[2] + off[2], geo)
+    servo_states(y, s, (sr[0], sr[1], sr[2]), (sl[3], sl[4], sl[5]), qdl, out, a)
+
+
+@jitable
+def servo_states(y, s, sr, arm_l, qdl, out, a):
+    """servo_law from the cylinder states: s (6,) at y (lengths [m], arms [m/rad]), sr (3,) the
+    reference's lengths now [m], arm_l (3,) its arms one spool time constant ahead [m/rad]."""
+    G, C, TP, TF, TN = a.G, a.C, a.TP, a.TF, a.TN
     full = math.sqrt(2.0 * G[G_MARGIN] / G[G_RHO])
     for c in range(3):
-        vff = sl[3 + c] * qdl[c]
+        vff = arm_l[c] * qdl[c]
         vcmd = vff + C[c, C_KP] * (sr[c] - s[c])
         sd = s[3 + c] * y[IV + c]
         x = 0.0
@@ -615,13 +624,16 @@ def command(i, y, out, a):
     """The spool commands at sample i for the state y: zero (a.mode 0), the valve servo (1) or
     the log sampled on the grid (2)."""
     N = a.T.shape[0]
-    if a.mode == 1:
+    if a.mode == 1:  # the reference's cylinder states from a.SR (reference_states)
         ii = min(i, N - 1)
-        for c in range(3):
+        SR, off = a.SR, a.off
+        for c in range(3):  # one spool time constant ahead, per cylinder
             il = min(ii + int(a.C[c, C_LEAD]), N - 1)
-            a.ql[c] = a.qref[il, c]
+            a.ql[c] = SR[il, 3 + c]  # the arm there
             a.qdl[c] = a.qdref[il, c]
-        servo_law(y, a.qref[ii], a.qdref[ii], a.ql, a.qdl, out, a)
+        s = cylinder_state(y[0] + off[0], y[1] + off[1], y[2] + off[2], a.geo)
+        arm_l = (a.ql[0], a.ql[1], a.ql[2])
+        servo_states(y, s, (SR[ii, 0], SR[ii, 1], SR[ii, 2]), arm_l, a.qdl, out, a)
     elif a.mode == 2:
         ii = min(i, N - 1)
         for c in range(3):
@@ -728,10 +740,24 @@ def sample(i, a, out, ws):
 
 
 @jitable
+def reference_states(a):
+    """a.SR (N, 6): the cylinder states (lengths [m], arms [m/rad]) along the reference a.qref,
+    which the valve servo reads at every stage (each cylinder's from its own joint only)."""
+    off = a.off
+    for i in range(a.SR.shape[0]):
+        r = cylinder_state(a.qref[i, 0] + off[0], a.qref[i, 1] + off[1], a.qref[i, 2] + off[2],
+                           a.geo)  # fmt: skip
+        for k in range(6):
+            a.SR[i, k] = r[k]
+
+
+@jitable
 def hydraulic_loop(a, out, ws, i0, i1):
     """Run samples i0 to i1 - 1 of one rollout over the grid a.T from ws.y; fills `out`
     (backhoe.sim.hydraulic.HydOut) and returns the sample it stopped before (i1, or the first
     one whose state is not finite)."""
+    if a.mode == 1 and i0 == 0:
+        reference_states(a)
     for i in range(i0, i1):
         if not sample(i, a, out, ws):
             return i
