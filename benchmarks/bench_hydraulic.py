@@ -9,7 +9,8 @@ Measured in one run, on the compiled kernel (numba), one core unless batched:
 
 1. ``simulate(m, cycle, actuation="hydraulic", controller="valve-servo")`` at dt = 1 ms, end to
    end: the first call (loads or compiles the kernel, samples the cycle) and the best of
-   ``--repeats`` later calls (the sampled cycle is kept between calls); the kernel alone
+   ``--repeats`` later calls (the sampled cycle is kept between calls), with every series
+   recorded and with ``record="outcomes"`` (the kernel counts the outcomes); the kernel alone
    (``backhoe.sim.hydraulic.run_hydraulic`` on a prepared run); next to it the same cycle with
    ``actuation="torque"`` (computed torque on the torque kernel), as a cost ratio.
 2. The step the stiffness needs: the valve-servo run at each ``--steps`` dt with the controller
@@ -69,6 +70,8 @@ def main() -> None:
     first = time.perf_counter() - t
     T = float(r.t[-1])
     e2e, r = best(lambda: backhoe.simulate(m, args.cycle, **kw), args.repeats)
+    lean, rl = best(lambda: backhoe.simulate(m, args.cycle, record="outcomes", **kw), args.repeats)
+    assert rl.success == r.success
     run = prepared(m, args.cycle, 1e-3)
     kern, _ = best(lambda: hyd.run_hydraulic(run), args.repeats)
     backhoe.simulate(m, args.cycle, controller="computed-torque")
@@ -82,6 +85,8 @@ def main() -> None:
     )
     print(f"| hydraulic, end to end (best of {args.repeats}) | {e2e * 1e3:.1f} | {T / e2e:.0f} |"
           f" {e2e / N * 1e6:.2f} |")  # fmt: skip
+    print(f'| hydraulic, end to end, record="outcomes" (best of {args.repeats}) | '
+          f"{lean * 1e3:.1f} | {T / lean:.0f} | {lean / N * 1e6:.2f} |")  # fmt: skip
     print(f"| hydraulic, kernel only | {kern * 1e3:.1f} | {T / kern:.0f} | {kern / N * 1e6:.2f} |")
     print(f"| torque (computed torque), end to end | {torque * 1e3:.1f} | {T / torque:.0f} |"
           f" {torque / N * 1e6:.2f} |")  # fmt: skip

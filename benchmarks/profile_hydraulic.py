@@ -194,9 +194,9 @@ def main() -> None:
           f"{share * 100:.1f} % of the steps\n")  # fmt: skip
     print("| stage | ns per call | calls per step | ns per step |\n|---|---:|---:|---:|")
     # calls per step: two right-hand sides (f0 and the second stage), nine more per refresh
-    # (six of them with the rigid part reused), two servo commands of three cylinder states
+    # (six of them with the rigid part reused), two servo commands of one cylinder state each
     rhs = 2 + 9 * share
-    calls = {0: rhs + 6, 1: rhs, 2: rhs, 3: 2 + 3 * share, 4: 2, 5: 6 * share, 6: share,
+    calls = {0: rhs + 2, 1: rhs, 2: rhs, 3: 2 + 3 * share, 4: 2, 5: 6 * share, 6: share,
              7: share, 8: 2, 9: 2, 10: (2 + 3 * share if loads else 0), 11: 1}  # fmt: skip
     inside = (0, 1, 2, 3, 5, 10)
     for k, label in enumerate(STAGES):
