@@ -457,7 +457,7 @@ def soil_mc(args, machine):
         f"{'B':>4} {'seconds':>8} {'ms/step':>8} {'rollouts/s':>10} {'x RT each':>9} "
         f"{'x RT summed':>11} {'peak |F| [kN] min / median / max':>33} "
         f"{'payload [L] min / median / max':>31} {'full':>4} {'max|q_ref - q| [rad]':>22} "
-        f"{'vs smaller B':>12}"
+        f"{'vs smaller B':>12} {'success':>9}"
     )
     print(head)
     print("-" * len(head))
@@ -480,14 +480,16 @@ def soil_mc(args, machine):
         print(
             f"{B:>4} {sec:>8.2f} {sec / (N - 1) * 1e3:>8.2f} {B / sec:>10.3f} {T / sec:>9.3f} "
             f"{B * T / sec:>11.2f} {spread(F / 1e3, '.2f'):>33} {spread(V * 1e3, '.1f'):>31} "
-            f"{full_n:>4} {spread(err, '.2f'):>22} {diff:>12}{ok}"
+            f"{full_n:>4} {spread(err, '.2f'):>22} {diff:>12} "
+            f"{f'{int(np.sum(r.outcomes.success))}/{B}':>9}{ok}"
         )
         del r
     print(
         "\n'ms/step' = batch wall time / steps (the whole batch); 'peak |F|' = the largest soil "
         "force on the tip over each rollout; 'payload' = the most the bucket held; 'full' = "
         "rollouts that filled it to the heaped capacity; 'max|q_ref - q|' min / median / max (computed "
-        "torque does not model the soil)."
+        "torque does not model the soil); 'success' = rollouts that kept their reference and "
+        "limits."
     )
     if args.soil_dt_check:
         soil_dt_check(args, machine, cyc, presets, fast)

@@ -4,6 +4,10 @@ after one warm-up run (which compiles), with every time series recorded and with
 ``record="outcomes"`` (only the outcomes, which the kernel counts as it runs). The hydraulic rows
 drive the machine's [circuit] under the valve servo on the ROS2 kernel (``actuation=
 "hydraulic"``), which records everything. The load average is printed before and after.
+The soil cases cut at the depth where the run succeeds (work-cycle was drawn for the ground at
+-0.8 m, docs/simulation.md; Balovnev's larger force needs -0.85 m to stay within 1 deg): at -0.6 m
+the cut stalls against the relief pressures and the end-stops, which times a failed run. The
+``success`` column says whether each timed run kept its reference and limits.
 Run by hand: it is not a test and asserts nothing.
 
     .venv/bin/python benchmarks/bench_simulate_cases.py [--dt 0.001] [--repeat 5] [--only loam 4-DOF]
@@ -30,14 +34,14 @@ CASES = [
     ("paper-dig with its constant load", "mini-backhoe", "paper-dig", {}),
     ("work-cycle, no load", "mini-backhoe", "work-cycle", dict(cycle_loads=False)),
     ("work-cycle with its constant loads", "mini-backhoe", "work-cycle", {}),
-    ("work-cycle in loam (McKyes), terrain flat:-0.6", "mini-backhoe", "work-cycle",
-     dict(soil="loam", terrain="flat:-0.6")),
-    ("work-cycle in loam (Balovnev), terrain flat:-0.6", "mini-backhoe", "work-cycle",
-     dict(soil="loam", soil_model="balovnev", terrain="flat:-0.6")),
+    ("work-cycle in loam (McKyes), terrain flat:-0.8", "mini-backhoe", "work-cycle",
+     dict(soil="loam", terrain="flat:-0.8")),
+    ("work-cycle in loam (Balovnev), terrain flat:-0.85", "mini-backhoe", "work-cycle",
+     dict(soil="loam", soil_model="balovnev", terrain="flat:-0.85")),
     ("work-cycle-swing (4-DOF), no load", "mini-backhoe-swing", "work-cycle-swing",
      dict(cycle_loads=False)),
-    ("work-cycle-swing (4-DOF) in loam (McKyes)", "mini-backhoe-swing", "work-cycle-swing",
-     dict(soil="loam", terrain="flat:-0.6")),
+    ("work-cycle-swing (4-DOF) in loam (McKyes), terrain flat:-0.8", "mini-backhoe-swing",
+     "work-cycle-swing", dict(soil="loam", terrain="flat:-0.8")),
     ("paper-dig, hydraulic circuit (valve servo, ROS2)", "mini-backhoe", "paper-dig",
      dict(actuation="hydraulic", controller="valve-servo", cycle_loads=False)),
     ("work-cycle, hydraulic circuit (valve servo, ROS2)", "mini-backhoe", "work-cycle",
@@ -70,8 +74,8 @@ def main() -> None:
     print(f"dt = {args.dt} s, best of {args.repeat} after a warm-up run\n")
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     print("| run | steps | first call [s] | wall time [ms] | us/step | x real time "
-          "| x real time (CPU) | outcomes only [ms] | x real time | x real time (CPU) |")  # fmt: skip
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+          "| x real time (CPU) | outcomes only [ms] | x real time | x real time (CPU) | success |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for label, machine_name, cycle, kw in CASES:
         if args.only is not None and not any(x in label for x in args.only):
             continue
@@ -94,7 +98,7 @@ def main() -> None:
             lean = f"{b * 1e3:.1f}", f"{r.t[-1] / b:.0f}", f"{r.t[-1] / bc:.0f}"
         print(f"| {label} | {r.t.size} | {first:.1f} | {best * 1e3:.1f} | "
               f"{best / r.t.size * 1e6:.2f} | {r.t[-1] / best:.0f} | {r.t[-1] / cpu:.0f} | "
-              f"{lean[0]} | {lean[1]} | {lean[2]} |")  # fmt: skip
+              f"{lean[0]} | {lean[1]} | {lean[2]} | {'yes' if r.success else 'no'} |")  # fmt: skip
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 
