@@ -4,7 +4,7 @@ every sampled tip point, a carrier against none, and the `range` command.
 
 Definitions: ISO 7135:2009 (hydraulic excavators, terminology and commercial specifications)
 and SAE J1193 (nomenclature and dimensions for hydraulic excavators), as read in
-backhoe.design.working_range's docstring.
+the docstring of backhoe.design.envelope (the module).
 """
 
 import importlib.util

@@ -18,9 +18,9 @@ from helpers import preset_data
 import backhoe
 from backhoe.cli.main import main
 from backhoe.cycles.analysis import analyze_cycle
+from backhoe.design.envelope import working_range
 from backhoe.design.lift import lift_chart
-from backhoe.design.pin_loads import cycle_pin_loads
-from backhoe.design.working_range import working_range
+from backhoe.design.reactions import cycle_pin_loads
 from backhoe.errors import InputError
 from backhoe.hydraulics.pins import PIN_NAMES, pin_positions
 from backhoe.report.common import pyplot

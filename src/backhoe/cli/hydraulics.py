@@ -7,7 +7,7 @@ import numpy as np
 from backhoe import dynamics
 from backhoe.cli.common import dumps, floats, joint_angles, pose, table
 from backhoe.design import poses
-from backhoe.design.pin_loads import rating_pin_loads
+from backhoe.design.reactions import rating_pin_loads
 from backhoe.errors import InputError
 from backhoe.hydraulics import api as hyd_api
 from backhoe.hydraulics import ratings

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from backhoe.cli.common import dumps, out_dir, table
-from backhoe.design.working_range import working_range
+from backhoe.design.envelope import working_range
 from backhoe.machines import load_machine
 from backhoe.report.common import DPI, pyplot, save_figures, write_columns
 from backhoe.report.working_range import FIGURE_NAME, working_range_figure

@@ -1,10 +1,10 @@
 """Design tools for the front's structure and the whole machine (docs/design.md).
 
 * :mod:`.convert`: a machine file as DH links or as a pin table (``backhoe convert``);
-* :mod:`.pin_loads`: the reaction at every pin for any state and load, in the base frame and
+* :mod:`.reactions`: the reaction at every pin for any state and load, in the base frame and
   in the frame of the body that carries it (an FEA load case);
 * :mod:`.poses`: test poses from angles between named pins;
-* :mod:`.working_range`: the ISO 7135 working-range dimensions and the tooth tip's envelope;
+* :mod:`.envelope`: the ISO 7135 working-range dimensions and the tooth tip's envelope;
 * :mod:`.lift`: ISO 10567 rated lift capacity and the tipping margin;
 * :mod:`.sweep`: ratings, working range and lift capacity over a design space.
 
@@ -12,6 +12,7 @@ Pin names and positions come from :mod:`backhoe.hydraulics.pins`.
 """
 
 from backhoe.design.convert import dh_table, pin_table, to_toml
+from backhoe.design.envelope import DIMENSIONS, RangeDimension, WorkingRange, working_range
 from backhoe.design.lift import (
     LiftChart,
     StabilityMargin,
@@ -22,7 +23,8 @@ from backhoe.design.lift import (
     stability_margin,
     tipping_load,
 )
-from backhoe.design.pin_loads import (
+from backhoe.design.poses import joint_of_pin_angle, pin_angle, pose_from_pin_angles
+from backhoe.design.reactions import (
     BalanceResiduals,
     CyclePinLoads,
     PinLoadPeak,
@@ -33,7 +35,6 @@ from backhoe.design.pin_loads import (
     pin_loads,
     rating_pin_loads,
 )
-from backhoe.design.poses import joint_of_pin_angle, pin_angle, pose_from_pin_angles
 from backhoe.design.sweep import (
     METRICS,
     DesignSpace,
@@ -45,7 +46,6 @@ from backhoe.design.sweep import (
     run_sweep,
     write_results,
 )
-from backhoe.design.working_range import DIMENSIONS, RangeDimension, WorkingRange, working_range
 
 __all__ = [
     "dh_table",

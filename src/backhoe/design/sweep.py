@@ -32,8 +32,8 @@ import numpy as np
 from pydantic import Field, ValidationError, model_validator
 from tqdm import tqdm
 
+from backhoe.design.envelope import DIMENSIONS, working_range
 from backhoe.design.lift import lift_chart
-from backhoe.design.working_range import DIMENSIONS, working_range
 from backhoe.errors import BackhoeError, InputError, short_repr, validation_message
 from backhoe.hydraulics.ratings import max_digging_force, positioned_digging_force
 from backhoe.machines import machine_from_dict, preset_names

@@ -1,7 +1,7 @@
 """Every named pin of the front (boom, arm, bucket and the bucket four-bar) at any pose.
 
 The pins are the points a pin table lists (``[pins]`` in a machine file, docs/design.md) and the
-points where :mod:`backhoe.design.pin_loads` reports reactions. Positions are in the digging
+points where :mod:`backhoe.design.reactions` reports reactions. Positions are in the digging
 plane, in the plane frame {k} (frame {0} of a 3-DOF machine, frame {1} after the swing): origin
 at the boom foot pin, x forward, y up when gravity is along -y (the presets).
 

@@ -22,9 +22,9 @@ import numpy as np
 
 import backhoe
 from backhoe.cycles.analysis import CycleResult, analyze_cycle
+from backhoe.design.envelope import working_range
 from backhoe.design.lift import CHART_HEIGHTS, CHART_RADII, lift_chart
-from backhoe.design.pin_loads import cycle_pin_loads, rating_pin_loads
-from backhoe.design.working_range import working_range
+from backhoe.design.reactions import cycle_pin_loads, rating_pin_loads
 from backhoe.errors import InputError
 from backhoe.hydraulics import ratings
 from backhoe.report import lift as lift_report
@@ -320,7 +320,7 @@ def _ratings_section(inp: ReportInputs) -> str:
 
 def rated_pin_loads(machine, rated) -> list[tuple[ratings.DiggingForce, object]]:
     """Pin loads at the ISO 6015 positioned ratings without gravity, the data-sheet figures
-    (:func:`backhoe.design.pin_loads.rating_pin_loads`: the tool force at the lip).
+    (:func:`backhoe.design.rating_pin_loads`: the tool force at the lip).
 
     Parameters
     ----------
