@@ -202,6 +202,12 @@ def make_controller(name: str, model, gains: dict | None = None, dt: float | Non
         raise InputError(
             f"unknown gain(s) {sorted(unknown)}; expected kp, kd, ki, swing_kp, swing_kd"
         )
+    unused = sorted(set(gains) & {"ki", "swing_kp", "swing_kd"}) if name != "cylinder-pid" else []
+    if unused:  # a gain the law has no term for would be silently dropped
+        raise InputError(
+            f"gain(s) {unused} apply to the cylinder-pid controller only; controller {name!r} "
+            "takes kp and kd"
+        )
     n = model.n
     if name == "computed-torque":
         wn = computed_torque_bandwidth(dt)

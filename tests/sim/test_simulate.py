@@ -33,6 +33,7 @@ import reference_models as rm
 import backhoe
 from backhoe.control import CT_OMEGA
 from backhoe.cycles.spec import cycle_from_dict, load_cycle
+from backhoe.errors import InputError
 from backhoe.hydraulics.geometry import cylinder_kinematics
 from backhoe.sim.simulate import end_stop_stiffness
 
@@ -758,3 +759,12 @@ def test_batched_outcomes_are_per_rollout(mini):
         r.outcomes.tracking_exceeded_at[0]
     )
     assert r.success is False and r.verdict.startswith("FAILED in 1 of 2 rollouts; rollout 1")
+
+
+@pytest.mark.parametrize("controller", ["computed-torque", "pd-gravity"])
+@pytest.mark.parametrize("gain", ["ki", "swing_kp", "swing_kd"])
+def test_a_gain_the_law_has_no_term_for_is_refused(mini, controller, gain):
+    """Once a bug: `ki` given to computed torque was accepted and dropped (the run equalled the
+    default one), where the CLI refused it. The library now refuses it too."""
+    with pytest.raises(InputError, match=rf"\['{gain}'\] apply to the cylinder-pid controller"):
+        backhoe.simulate(mini, "paper-dig", controller=controller, gains={gain: 1.0}, dt=1e-2)
