@@ -72,8 +72,9 @@ def stage(k, Y, XC, KIN, PFED, PLS, a, ws, out):
         elif k == 8:  # one block solve with the factored W (a stage)
             block_solve(W, piv, Jm, GAMMA * 1e-3, Y[i], ws.k1, ws.kS)
             acc += ws.k1[IV]
-        elif k == 9:  # the valve servo's commands (three cylinder states, the law)
-            command(i, y, ws.xc2, a)
+        elif k == 9:  # the valve servo's command (the state's cylinder state, the law)
+            st = cylinder_state(y[0] + a.off[0], y[1] + a.off[1], y[2] + a.off[2], a.geo)
+            command(i, y, st, ws.xc2, a)
             acc += ws.xc2[0]
         elif k == 10:  # the cycle segment's tip load as joint torques
             t = tip_force_torques(y[0] + a.off[0], y[1] + a.off[1], y[2] + a.off[2], a.la[0],
@@ -105,7 +106,7 @@ STAGES = (
     "moment arms (cylinder_state)", "spool openings (3 tables)", "load sensing (orifice demand "
     "vs pump)", "rigid body M, C qd + G (rigid_plant)", "right-hand side, whole",
     "right-hand side, rigid part reused (x4)", "f0 + finite-difference Jacobian",
-    "W and its 9x9 LU", "block solve (one stage)", "valve servo command", "tip load torques",
+    "W and its 9x9 LU", "block solve (one stage)", "valve servo command (the law)", "tip load torques",
     "outcome count",
 )  # fmt: skip
 
@@ -189,14 +190,15 @@ def main() -> None:
     per[5] /= 4 + 1  # one whole and four reused calls per state
     per[5] = (per[5] * 5 - per[4]) / 4
     per[6] -= per[4]
+    per[9] -= per[0]  # the state's cylinder state: the right-hand side's, shared
     print(f"\n{args.cycle} ({'with' if loads else 'without'} its segment loads), {K} samples, "
           f"load average {load:.2f} -> {os.getloadavg()[0]:.2f}; W refreshed at "
           f"{share * 100:.1f} % of the steps\n")  # fmt: skip
     print("| stage | ns per call | calls per step | ns per step |\n|---|---:|---:|---:|")
     # calls per step: two right-hand sides (f0 and the second stage), nine more per refresh
-    # (six of them with the rigid part reused), two servo commands of one cylinder state each
+    # (six of them with the rigid part reused), two servo commands (sharing the state's arms)
     rhs = 2 + 9 * share
-    calls = {0: rhs + 2, 1: rhs, 2: rhs, 3: 2 + 3 * share, 4: 2, 5: 6 * share, 6: share,
+    calls = {0: rhs, 1: rhs, 2: rhs, 3: 2 + 3 * share, 4: 2, 5: 6 * share, 6: share,
              7: share, 8: 2, 9: 2, 10: (2 + 3 * share if loads else 0), 11: 1}  # fmt: skip
     inside = (0, 1, 2, 3, 5, 10)
     for k, label in enumerate(STAGES):

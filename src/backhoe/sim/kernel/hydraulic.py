@@ -243,7 +243,16 @@ def load_sensing(k_in, p_fed, comp, p_ls, G):
 
 @jitable
 def hydraulic_rhs(y, xc, dy, aux, a, ws):
-    """dy (NY,) = the rates of the state y (NY,) under spool commands xc (3,) [-]; aux (NAUX,)
+    """rhs_at y with the cylinder states computed here."""
+    off = a.off
+    st = cylinder_state(y[IQ] + off[0], y[IQ + 1] + off[1], y[IQ + 2] + off[2], a.geo)
+    rhs_at(y, st, xc, dy, aux, a, ws)
+
+
+@jitable
+def rhs_at(y, st, xc, dy, aux, a, ws):
+    """st: cylinder_state at y's joint angles (lengths [m], arms [m/rad]), shared with the valve
+    servo's command at the same state. dy (NY,) = the rates of the state y (NY,) under spool commands xc (3,) [-]; aux (NAUX,)
     gets the pump's pressure and flow, cylinder forces [N] and torques [N m], the soil force,
     the power flows [W] (POWER_NAMES), the relief flows and the soil's failure angle. `a` holds
     the machine's numbers (backhoe.sim.hydraulic.HydArgs); rigid_plant(q, qd, g, M, b) fills
@@ -251,13 +260,13 @@ def hydraulic_rhs(y, xc, dy, aux, a, ws):
     (both defined where this body is compiled: see BODY_MARKER); ws is scratch space."""
     # every record field once into a local: each access of a field takes a reference count
     G, C, TP, TF, TN = a.G, a.C, a.TP, a.TF, a.TN
-    off, geo, gv, la = a.off, a.geo, a.g, a.la
+    off, gv, la = a.off, a.g, a.la
     soil, loads, stops, eps = a.soil, a.loads, a.stops, a.eps
     visc, coul, lo, hi, stop_k, stop_c = a.visc, a.coul, a.lo, a.hi, a.sk, a.sc
     M, b, Mu, bu, e, keep = ws.M, ws.b, ws.Mu, ws.bu, ws.e, ws.keep
     Msave, bsave, reuse, warm, fl = ws.Msave, ws.bsave, ws.reuse, ws.warm, ws.fl
     q, v = y[IQ : IQ + 3], y[IV : IV + 3]
-    sa, sb, sc, da, db, dc = cylinder_state(q[0] + off[0], q[1] + off[1], q[2] + off[2], geo)
+    sa, sb, sc, da, db, dc = st
     s = (sa, sb, sc)
     arm = (da, db, dc)
     beta, dp_lin, pt, pv = G[G_BETA], G[G_DPLIN], G[G_PT], G[G_PVAP]
@@ -540,14 +549,16 @@ def ros2_step(y, xc, i_next, h, f0, a, ws):
     block_solve(W, piv, Jm, g, f0, k1, ws.kS)
     for i in range(NY):
         y1[i] = y[i] + h * k1[i]
+    off = a.off
+    st = cylinder_state(y1[IQ] + off[0], y1[IQ + 1] + off[1], y1[IQ + 2] + off[2], a.geo)
     if a.hold:
         for c in range(3):
             xc2[c] = xc[c]
     else:
-        command(i_next, y1, xc2, a)
+        command(i_next, y1, st, xc2, a)
     if a.loads:  # the load at the step's end
         ws.fl[0], ws.fl[1] = a.FL[i_next - 1, 2, 0], a.FL[i_next - 1, 2, 1]
-    hydraulic_rhs(y1, xc2, f1, ws.aux2, a, ws)
+    rhs_at(y1, st, xc2, f1, ws.aux2, a, ws)
     for i in range(NY):
         r[i] = f1[i] - 2.0 * k1[i]
     block_solve(W, piv, Jm, g, r, k2, ws.kS)
@@ -620,20 +631,19 @@ def servo_states(y, s, sr, arm_l, qdl, out, a):
 
 
 @jitable
-def command(i, y, out, a):
-    """The spool commands at sample i for the state y: zero (a.mode 0), the valve servo (1) or
+def command(i, y, st, out, a):
+    """The spool commands at sample i for the state y (st: its cylinder_state): zero (a.mode 0), the valve servo (1) or
     the log sampled on the grid (2)."""
     N = a.T.shape[0]
     if a.mode == 1:  # the reference's cylinder states from a.SR (reference_states)
         ii = min(i, N - 1)
-        SR, off = a.SR, a.off
+        SR = a.SR
         for c in range(3):  # one spool time constant ahead, per cylinder
             il = min(ii + int(a.C[c, C_LEAD]), N - 1)
             a.ql[c] = SR[il, 3 + c]  # the arm there
             a.qdl[c] = a.qdref[il, c]
-        s = cylinder_state(y[0] + off[0], y[1] + off[1], y[2] + off[2], a.geo)
         arm_l = (a.ql[0], a.ql[1], a.ql[2])
-        servo_states(y, s, (SR[ii, 0], SR[ii, 1], SR[ii, 2]), arm_l, a.qdl, out, a)
+        servo_states(y, st, (SR[ii, 0], SR[ii, 1], SR[ii, 2]), arm_l, a.qdl, out, a)
     elif a.mode == 2:
         ii = min(i, N - 1)
         for c in range(3):
@@ -705,11 +715,13 @@ def sample(i, a, out, ws):
     for j in range(IX):
         if not math.isfinite(y[j]):
             return False
+    off = a.off
+    st = cylinder_state(y[IQ] + off[0], y[IQ + 1] + off[1], y[IQ + 2] + off[2], a.geo)
     if a.mode != 3:  # mode 3: the caller wrote xc (a Python controller)
-        command(i, y, xc, a)
+        command(i, y, st, xc, a)
     if a.loads:  # the load at the step's start (RK4's stage 1 in the torque kernel)
         ws.fl[0], ws.fl[1] = a.FL[i, 0, 0], a.FL[i, 0, 1]
-    hydraulic_rhs(y, xc, f0, aux, a, ws)
+    rhs_at(y, st, xc, f0, aux, a, ws)
     r = min(i, out.Y.shape[0] - 1)
     for j in range(NY):
         out.Y[r, j] = y[j]
