@@ -94,6 +94,8 @@ POWER_NAMES = (
     26,
 )
 NAUX = 27
+# ST[...]: the outcome statistics (backhoe.sim.recording.stats_layout(3))
+S_ERR, S_STOPS, S_FORCES, S_FIRST, S_NONFIN, S_SIZE = 0, 3, 6, 9, 10, 11
 
 
 def rigid_plant(q, v, g, M, b):  # pragma: no cover - replaced where the body is compiled
@@ -241,7 +243,16 @@ def load_sensing(k_in, p_fed, comp, p_ls, G):
 
 @jitable
 def hydraulic_rhs(y, xc, dy, aux, a, ws):
-    """dy (NY,) = the rates of the state y (NY,) under spool commands xc (3,) [-]; aux (NAUX,)
+    """rhs_at y with the cylinder states computed here."""
+    off = a.off
+    st = cylinder_state(y[IQ] + off[0], y[IQ + 1] + off[1], y[IQ + 2] + off[2], a.geo)
+    rhs_at(y, st, xc, dy, aux, a, ws)
+
+
+@jitable
+def rhs_at(y, st, xc, dy, aux, a, ws):
+    """st: cylinder_state at y's joint angles (lengths [m], arms [m/rad]), shared with the valve
+    servo's command at the same state. dy (NY,) = the rates of the state y (NY,) under spool commands xc (3,) [-]; aux (NAUX,)
     gets the pump's pressure and flow, cylinder forces [N] and torques [N m], the soil force,
     the power flows [W] (POWER_NAMES), the relief flows and the soil's failure angle. `a` holds
     the machine's numbers (backhoe.sim.hydraulic.HydArgs); rigid_plant(q, qd, g, M, b) fills
@@ -249,13 +260,13 @@ def hydraulic_rhs(y, xc, dy, aux, a, ws):
     (both defined where this body is compiled: see BODY_MARKER); ws is scratch space."""
     # every record field once into a local: each access of a field takes a reference count
     G, C, TP, TF, TN = a.G, a.C, a.TP, a.TF, a.TN
-    off, geo, gv, la = a.off, a.geo, a.g, a.la
+    off, gv, la = a.off, a.g, a.la
     soil, loads, stops, eps = a.soil, a.loads, a.stops, a.eps
     visc, coul, lo, hi, stop_k, stop_c = a.visc, a.coul, a.lo, a.hi, a.sk, a.sc
     M, b, Mu, bu, e, keep = ws.M, ws.b, ws.Mu, ws.bu, ws.e, ws.keep
     Msave, bsave, reuse, warm, fl = ws.Msave, ws.bsave, ws.reuse, ws.warm, ws.fl
     q, v = y[IQ : IQ + 3], y[IV : IV + 3]
-    sa, sb, sc, da, db, dc = cylinder_state(q[0] + off[0], q[1] + off[1], q[2] + off[2], geo)
+    sa, sb, sc, da, db, dc = st
     s = (sa, sb, sc)
     arm = (da, db, dc)
     beta, dp_lin, pt, pv = G[G_BETA], G[G_DPLIN], G[G_PT], G[G_PVAP]
@@ -538,14 +549,16 @@ def ros2_step(y, xc, i_next, h, f0, a, ws):
     block_solve(W, piv, Jm, g, f0, k1, ws.kS)
     for i in range(NY):
         y1[i] = y[i] + h * k1[i]
+    off = a.off
+    st = cylinder_state(y1[IQ] + off[0], y1[IQ + 1] + off[1], y1[IQ + 2] + off[2], a.geo)
     if a.hold:
         for c in range(3):
             xc2[c] = xc[c]
     else:
-        command(i_next, y1, xc2, a)
+        command(i_next, y1, st, xc2, a)
     if a.loads:  # the load at the step's end
         ws.fl[0], ws.fl[1] = a.FL[i_next - 1, 2, 0], a.FL[i_next - 1, 2, 1]
-    hydraulic_rhs(y1, xc2, f1, ws.aux2, a, ws)
+    rhs_at(y1, st, xc2, f1, ws.aux2, a, ws)
     for i in range(NY):
         r[i] = f1[i] - 2.0 * k1[i]
     block_solve(W, piv, Jm, g, r, k2, ws.kS)
@@ -564,6 +577,8 @@ def block_solve(W, piv, Jm, g, rhs, out, kS):
     factored I - g J_SS."""
     lu_solve(W, piv, rhs[IV : IV + NS], kS)
     for i in range(NY):
+        if IV <= i < IV + NS:  # S itself: kS below
+            continue
         acc = 0.0
         for j in range(NS):
             acc += Jm[i, IV + j] * kS[j]
@@ -583,14 +598,21 @@ def servo_law(y, qr, qdr, ql, qdl, out, a):
     the spool opening x_d (the overlap compensated through the opening table); plus kv (v -
     sdot) (velocity loop); the command is x_d + kx (x_d - x) on the measured spool x, which
     shortens the spool's lag to tau / (1 + kx) and crosses the overlap faster."""
-    G, C, TP, TF, TN = a.G, a.C, a.TP, a.TF, a.TN
     off, geo = a.off, a.geo
     s = cylinder_state(y[0] + off[0], y[1] + off[1], y[2] + off[2], geo)
     sr = cylinder_state(qr[0] + off[0], qr[1] + off[1], qr[2] + off[2], geo)
     sl = cylinder_state(ql[0] + off[0], ql[1] + off[1], ql[2] + off[2], geo)
+    servo_states(y, s, (sr[0], sr[1], sr[2]), (sl[3], sl[4], sl[5]), qdl, out, a)
+
+
+@jitable
+def servo_states(y, s, sr, arm_l, qdl, out, a):
+    """servo_law from the cylinder states: s (6,) at y (lengths [m], arms [m/rad]), sr (3,) the
+    reference's lengths now [m], arm_l (3,) its arms one spool time constant ahead [m/rad]."""
+    G, C, TP, TF, TN = a.G, a.C, a.TP, a.TF, a.TN
     full = math.sqrt(2.0 * G[G_MARGIN] / G[G_RHO])
     for c in range(3):
-        vff = sl[3 + c] * qdl[c]
+        vff = arm_l[c] * qdl[c]
         vcmd = vff + C[c, C_KP] * (sr[c] - s[c])
         sd = s[3 + c] * y[IV + c]
         x = 0.0
@@ -609,17 +631,19 @@ def servo_law(y, qr, qdr, ql, qdl, out, a):
 
 
 @jitable
-def command(i, y, out, a):
-    """The spool commands at sample i for the state y: zero (a.mode 0), the valve servo (1) or
+def command(i, y, st, out, a):
+    """The spool commands at sample i for the state y (st: its cylinder_state): zero (a.mode 0), the valve servo (1) or
     the log sampled on the grid (2)."""
     N = a.T.shape[0]
-    if a.mode == 1:
+    if a.mode == 1:  # the reference's cylinder states from a.SR (reference_states)
         ii = min(i, N - 1)
-        for c in range(3):
+        SR = a.SR
+        for c in range(3):  # one spool time constant ahead, per cylinder
             il = min(ii + int(a.C[c, C_LEAD]), N - 1)
-            a.ql[c] = a.qref[il, c]
+            a.ql[c] = SR[il, 3 + c]  # the arm there
             a.qdl[c] = a.qdref[il, c]
-        servo_law(y, a.qref[ii], a.qdref[ii], a.ql, a.qdl, out, a)
+        arm_l = (a.ql[0], a.ql[1], a.ql[2])
+        servo_states(y, st, (SR[ii, 0], SR[ii, 1], SR[ii, 2]), arm_l, a.qdl, out, a)
     elif a.mode == 2:
         ii = min(i, N - 1)
         for c in range(3):
@@ -630,24 +654,87 @@ def command(i, y, out, a):
 
 
 @jitable
+def count(i, y, f0, aux, a, st):
+    """Sample i's part of the outcome statistics st (backhoe.sim.recording.stats_layout(3)), as
+    backhoe.sim.result.outcomes_of computes them from the recorded arrays
+    (backhoe.sim.hydraulic.hydraulic_result): a non-finite output, the tracking error (with
+    a.track), the joints past their stroke ranges, and where a relief acted
+    (backhoe.sim.hydraulic.relief_acted: a port relief passed flow, or the pump was at its
+    cut-off or main relief while the cylinder's fed chamber carried the highest load)."""
+    fin = math.isfinite(aux[A_SFX]) and math.isfinite(aux[A_SFY])
+    for j in range(3):  # q, qd and the pressures are finite (sample checks them)
+        fin = fin and math.isfinite(f0[IV + j]) and math.isfinite(aux[A_TAU + j])
+        fin = fin and math.isfinite(aux[A_F + j])
+    if not fin:
+        st[S_NONFIN] += 1.0
+    bad = False
+    for j in range(3):
+        if a.track:
+            e = abs(a.qref[i, j] - y[IQ + j])
+            if e > st[S_ERR + j] or st[S_ERR + j] != st[S_ERR + j]:  # np.fmax
+                st[S_ERR + j] = e
+            if not (e <= a.tol):
+                bad = True
+        if y[IQ + j] > a.hi[j] or y[IQ + j] < a.lo[j]:
+            st[S_STOPS + j] += 1.0
+    if bad and st[S_FIRST] < 0.0:
+        st[S_FIRST] = i
+    G = a.G
+    pump = aux[A_PP] > G[G_PMAX] - G[G_BAND] or aux[A_MAIN] > 1e-9
+    top, nan = -math.inf, False  # the highest fed chamber pressure (np.max: NaN propagates)
+    fed = (-math.inf, -math.inf, -math.inf)
+    if pump:
+        fed = (fed_pressure(y, 0), fed_pressure(y, 1), fed_pressure(y, 2))
+        for c in range(3):
+            nan = nan or fed[c] != fed[c]
+            top = max(top, fed[c])
+    for c in range(3):
+        acted = aux[A_RELIEF + c] > 1e-9
+        if pump and not nan and y[IX + c] != 0.0 and fed[c] >= top - 1.0:
+            acted = True
+        if acted:
+            st[S_FORCES + c] += 1.0
+
+
+@jitable
+def fed_pressure(y, c):
+    """The pressure [Pa] of the chamber spool c feeds at y (cap when x > 0, else rod), -inf
+    when the spool is closed."""
+    x = y[IX + c]
+    if x == 0.0:
+        return -math.inf
+    return y[IPC + c] if x > 0 else y[IPR + c]
+
+
+@jitable
 def sample(i, a, out, ws):
-    """Record sample i of the rollout and step to i + 1; False when the state is not finite."""
+    """Record sample i of the rollout (into row i of each output in `out`, or its one row when
+    it has one: an output left out of the recording) and its outcome statistics (out.ST), and
+    step to i + 1; False when the state is not finite."""
     y, f0, aux, xc = ws.y, ws.f0, ws.aux, ws.xc
     for j in range(IX):
         if not math.isfinite(y[j]):
             return False
+    off = a.off
+    st = cylinder_state(y[IQ] + off[0], y[IQ + 1] + off[1], y[IQ + 2] + off[2], a.geo)
     if a.mode != 3:  # mode 3: the caller wrote xc (a Python controller)
-        command(i, y, xc, a)
+        command(i, y, st, xc, a)
     if a.loads:  # the load at the step's start (RK4's stage 1 in the torque kernel)
         ws.fl[0], ws.fl[1] = a.FL[i, 0, 0], a.FL[i, 0, 1]
-    hydraulic_rhs(y, xc, f0, aux, a, ws)
+    rhs_at(y, st, xc, f0, aux, a, ws)
+    r = min(i, out.Y.shape[0] - 1)
     for j in range(NY):
-        out.Y[i, j] = y[j]
+        out.Y[r, j] = y[j]
+    r = min(i, out.QDD.shape[0] - 1)
     for j in range(3):
-        out.QDD[i, j] = f0[IV + j]
-        out.XC[i, j] = xc[j]
+        out.QDD[r, j] = f0[IV + j]
+    r = min(i, out.XC.shape[0] - 1)
+    for j in range(3):
+        out.XC[r, j] = xc[j]
+    r = min(i, out.AUX.shape[0] - 1)
     for j in range(NAUX):
-        out.AUX[i, j] = aux[j]
+        out.AUX[r, j] = aux[j]
+    count(i, y, f0, aux, a, out.ST)
     N = a.T.shape[0]
     if i == N - 1:
         return True
@@ -665,10 +752,24 @@ def sample(i, a, out, ws):
 
 
 @jitable
+def reference_states(a):
+    """a.SR (N, 6): the cylinder states (lengths [m], arms [m/rad]) along the reference a.qref,
+    which the valve servo reads at every stage (each cylinder's from its own joint only)."""
+    off = a.off
+    for i in range(a.SR.shape[0]):
+        r = cylinder_state(a.qref[i, 0] + off[0], a.qref[i, 1] + off[1], a.qref[i, 2] + off[2],
+                           a.geo)  # fmt: skip
+        for k in range(6):
+            a.SR[i, k] = r[k]
+
+
+@jitable
 def hydraulic_loop(a, out, ws, i0, i1):
     """Run samples i0 to i1 - 1 of one rollout over the grid a.T from ws.y; fills `out`
     (backhoe.sim.hydraulic.HydOut) and returns the sample it stopped before (i1, or the first
     one whose state is not finite)."""
+    if a.mode == 1 and i0 == 0:
+        reference_states(a)
     for i in range(i0, i1):
         if not sample(i, a, out, ws):
             return i
