@@ -8,6 +8,7 @@ presets live in ``backhoe/model/presets/soils/*.toml``.
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 from typing import Annotated
@@ -98,7 +99,12 @@ def soil_names() -> list[str]:
     >>> soil_names()
     ['clay', 'clay-loam', 'dry-sand', 'gravel', 'loam', 'sandy-loam']
     """
-    return names_in(_folder())
+    return list(_names())
+
+
+@functools.lru_cache(maxsize=1)
+def _names() -> tuple[str, ...]:
+    return tuple(names_in(_folder()))  # the package's files: listed once per process
 
 
 def load_soil(name_or_path: str | Path) -> Soil:
@@ -119,6 +125,18 @@ def load_soil(name_or_path: str | Path) -> Soil:
     >>> s.gamma, s.c, round(float(s.phi), 4)
     (15000.0, 20000.0, 0.3491)
     """
+    if isinstance(name_or_path, str) and name_or_path in _names():
+        return _builtin(name_or_path)  # a Soil is frozen, so one per preset can be shared
+    return _read(name_or_path)
+
+
+@functools.cache
+def _builtin(name: str) -> Soil:
+    # the package's own files: parsed once per process (0.45 ms each, once per simulate() call)
+    return _read(name)
+
+
+def _read(name_or_path) -> Soil:
     data, source = read_toml(
         name_or_path, _folder(), kind="soil", builtin="built-in preset", label="soil preset",
         error=InputError,
