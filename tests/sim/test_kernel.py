@@ -174,6 +174,23 @@ def test_record_refuses_unknown_names(mini):
             backhoe.simulate(mini, "paper-dig", dt=1e-2, record=bad)
 
 
+def test_kernel_series_are_writable_and_disjoint(mini, requires_numba):
+    """The kernel's series are views of one block (sim.compiled._recording): each is writable
+    and writing one leaves every other as it was, batched or not, with and without a tip force."""
+    names = list(backhoe.sim.setup.RECORDABLE)
+    for kw in (dict(cycle_loads=False), dict(q0=_batch_q0(mini))):
+        r = backhoe.simulate(mini, "paper-dig", dt=1e-2, fast=True, **kw)
+        before = {k: getattr(r, k).copy() for k in names}
+        for k in names:
+            getattr(r, k)[...] = np.nan
+            for other in names:
+                if other != k:
+                    np.testing.assert_array_equal(getattr(r, other), before[other], err_msg=k)
+            getattr(r, k)[...] = before[k]
+        if kw.get("cycle_loads") is False:
+            assert not np.any(r.soil_force)  # zeroed, not left as the block's old contents
+
+
 def _recording_of(r):
     """The Recording of a kernel run's result, without the kernel's statistics."""
     one = r.q.ndim == 2

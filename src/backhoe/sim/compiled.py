@@ -37,15 +37,31 @@ def _soil_args(run, j):
 
 
 def _recording(B, N, n, tip_force, keep):
-    """The recording the kernel fills: every sample it runs is written (and the recording is cut
-    there), so only the tip force, left alone without loads or soil, starts at zero. An output
-    not kept has one row per rollout, which the kernel writes over."""
-    rows = [N if k else 1 for k in keep]
-    e = [np.empty((B, r, n)) for r in rows[:5]]
-    F = (np.empty if tip_force else np.zeros)((B, rows[6], 3))
-    return Recording(*e, np.empty((B, rows[5], 3)), F, np.empty((B, rows[7])), N,
-                     np.ones(B, dtype=bool), stats=np.empty((B, stats_layout(n)["size"])),
-                     ran=np.empty(B, dtype=np.int64))  # fmt: skip
+    """(the recording the kernel fills, FS (B, N or 1, 2) its tip forces in the digging plane).
+    Every sample the kernel runs is written (and the recording is cut there), so only the tip
+    force, left alone without loads or soil, is zeroed; FS is then one row the kernel writes
+    over. An output not kept has one row per rollout, which the kernel writes over.
+
+    The series are disjoint views of one block (one allocation instead of nine): the C
+    allocator keeps a block of this size on its heap between calls instead of returning it to
+    the system, so a later run writes into resident pages instead of faulting in fresh ones
+    (about 400 page faults, 0.9 ms, in every other call of paper-dig with separate arrays).
+    Each series is writable and no two share an element; a series kept alive keeps the block."""
+    rows = [N if k else 1 for k in keep] + [N if keep[6] and tip_force else 1]
+    widths = (n, n, n, n, n, 3, 3, 1, 2)
+    sizes = [B * r * w for r, w in zip(rows, widths, strict=True)]
+    block = np.empty(sum(sizes))
+    ends = np.cumsum(sizes)
+    q, qd, qdd, tau, cmd, f, F, V, FS = (
+        block[end - size : end].reshape(B, r, w)
+        for size, end, r, w in zip(sizes, ends, rows, widths, strict=True)
+    )
+    if not tip_force:
+        F[...] = 0.0
+    rec = Recording(q, qd, qdd, tau, cmd, f, F, V[:, :, 0], N, np.ones(B, dtype=bool),
+                    stats=np.empty((B, stats_layout(n)["size"])),
+                    ran=np.empty(B, dtype=np.int64))  # fmt: skip
+    return rec, FS
 
 
 def run_compiled(run) -> Recording:
@@ -56,7 +72,8 @@ def run_compiled(run) -> Recording:
     keep = list(run.record)
     if keep[6] and tip and m.n > 3:  # the base frame's tip force needs the swing angle
         keep[0] = True
-    rec = _recording(B, N, run.n, tip_force=tip, keep=keep)
+    rec, FS = _recording(B, N, run.n, tip_force=tip, keep=keep)
+    keep_out = [*keep[:6], keep[6] and tip, keep[7]]  # FS: one row without a tip force
     euler = run.integrator == "semi-implicit-euler"
     tol = np.inf if run.tracking_tolerance is None else run.tracking_tolerance
     if run.soil is not None:  # the numpy soil model once: the same checks and errors
@@ -65,13 +82,13 @@ def run_compiled(run) -> Recording:
     def rollout(j):  # one rollout on the kernel, written into block j of the recording
         soil_j = _soil_args(run, j)
         mine = (rec.q[j], rec.qd[j], rec.qdd[j], rec.tau[j], rec.cmd[j], rec.f[j],
-                np.empty((rec.F.shape[1], 2)), rec.V[j], rec.stats[j])  # fmt: skip
+                FS[j], rec.V[j], rec.stats[j])  # fmt: skip
         ran, Qf, *_, FSf, _, _ = codegen.run_fast(
             m, run.model, run.ref.traj, run.q0[j], run.qd0[j], run.controller,
             ctrl.kp[j] if ctrl.kp.ndim == 2 else ctrl.kp,
             ctrl.kd[j] if ctrl.kd.ndim == 2 else ctrl.kd, run.force_limits, run.end_stops,
             plant.stop_k, plant.stop_c, plant.lo, plant.hi, loads=loads, soil=soil_j, out=mine,
-            euler=euler, tol=tol, keep=keep,
+            euler=euler, tol=tol, keep=keep_out,
         )  # fmt: skip
         if tip and keep[6] and m.n == 3:  # the plane is the base's
             rec.F[j, :, :2], rec.F[j, :, 2] = FSf, 0.0

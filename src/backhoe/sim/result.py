@@ -73,6 +73,10 @@ class SimulationResult:
     relief_flow (N, 3) port-relief flow per cylinder [m^3/s]; power (N, 12) the power flows [W]
     (backhoe.sim.kernel.hydraulic.POWER_NAMES); energy_audit (the balance, [J]). tau is then the
     cylinders' torque and tau_command equals it (the command is the spools).
+
+    From the compiled kernel the recorded series are disjoint, writable views of one allocation
+    (their ``.base``): writing one never changes another, and one series kept alive keeps the
+    whole block (copy it to keep only that series).
     """
 
     t: np.ndarray
