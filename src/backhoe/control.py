@@ -38,6 +38,8 @@ CONTROLLERS = ("computed-torque", "pd-gravity", "cylinder-pid")
 
 def _gains(name, value, n):
     """(n,) gains, or (B, n) for one set per rollout (a Monte Carlo over gains)."""
+    if type(value) in (float, int) and 0 <= value < 1e300:  # one plain number: 10x quicker
+        return np.full(n, float(value))
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 2 and arr.shape[1] == n and arr.shape[0] > 0:
         arr = arr.copy()

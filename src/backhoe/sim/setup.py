@@ -227,6 +227,28 @@ def time_grid(machine, cycle, controller, dt, duration, integrator, hold, oversa
     return ref, ref.traj.t
 
 
+def _start(machine, ref, q0, qd0):
+    """joint_batches of the initial state (q0, qd0), the reference's start where None: its
+    check for a start from a built-in cycle's (read-only) reference is the one made before."""
+    if q0 is None and qd0 is None and ref is not None and not ref.traj.q.flags.writeable:
+        b, single = by_identity(_STARTS, (machine, ref.traj), None,
+                                lambda: _start(machine, None, ref.traj.q[0], ref.traj.qd[0]))  # fmt: skip
+        return dict(b), single  # its arrays are copied by the caller
+    if q0 is None:
+        if ref is None:
+            raise InputError("a passive run needs `q0` [rad]")
+        q0 = ref.traj.q[0]
+    if qd0 is None:
+        qd0 = np.zeros(machine.n) if ref is None else ref.traj.qd[0]
+    b, single, _ = joint_batches(
+        machine, q0=_state("q0", q0, MAX_ANGLE, "rad"), qd0=_state("qd0", qd0, MAX_RATE, "rad/s")
+    )
+    return b, single
+
+
+_STARTS: dict = {}
+
+
 def _controller(controller, model, gains, dt, integrator):
     if controller in (None, "passive"):
         return None
@@ -255,12 +277,33 @@ def _rollouts(q, qd, single, ctrl, controller, soil_batch):
     return q, qd, single
 
 
+_PLANAR: dict = {}
+
+
+def _planar(m) -> bool:
+    """The boom-arm-bucket chain lies in one plane (DH d = alpha = 0 of its last three links)."""
+    k = m.n - 3
+    return bool(np.all(m.d[k:] == 0) and np.all(m.alpha[k:] == 0))
+
+
+def _plant(machine, soil, soil_model, terrain, force_limits, end_stops, stop_omega, x_m):
+    """The Plant; without soil (whose objects may change) the one built before for the same
+    machine and settings: the machine is frozen and the runners only read the plant's arrays."""
+    if soil is not None or terrain is not None:
+        return Plant(machine, soil, soil_model, terrain, force_limits, end_stops, stop_omega, x_m)
+    return by_identity(_PLANTS, (machine,), (force_limits, end_stops, stop_omega, x_m), lambda: (
+        Plant(machine, None, soil_model, None, force_limits, end_stops, stop_omega, x_m)))  # fmt: skip
+
+
+_PLANTS: dict = {}
+
+
 def _compiled(run: Run, noise: float, fast) -> bool:
     """Whether the compiled kernel runs this (``fast``: None if eligible, True required)."""
     if fast is False:
         return False
-    m, k = run.machine, run.n - 3
-    planar = bool(np.all(m.d[k:] == 0) and np.all(m.alpha[k:] == 0))
+    m = run.machine
+    planar = by_identity(_PLANAR, (m,), None, lambda: _planar(m))
     loads = run.loads_active
     eligible = (
         run.integrator in FIXED_STEP and run.hold and run.ref is not None and noise == 0
@@ -307,15 +350,7 @@ def prepare(machine, cycle, controller, soil, dt, integrator, *, gains, model, n
         raise InputError(f"`fast` must be None, True or False; got {fast!r}")
     ref, t_grid = time_grid(machine, cycle, controller, dt, duration, integrator, hold, oversample)
     n = machine.n
-    if q0 is None:
-        if ref is None:
-            raise InputError("a passive run needs `q0` [rad]")
-        q0 = ref.traj.q[0]
-    if qd0 is None:
-        qd0 = np.zeros(n) if ref is None else ref.traj.qd[0]
-    b, single, _ = joint_batches(
-        machine, q0=_state("q0", q0, MAX_ANGLE, "rad"), qd0=_state("qd0", qd0, MAX_RATE, "rad/s")
-    )
+    b, single = _start(machine, ref, q0, qd0)
     ground = ground_of(soil, soil_model=soil_model, terrain=terrain)
     soil_obj, soil_batch = _soils(None if ground is None else ground.soil)
     terrain_obj = None if ground is None else ground.terrain
@@ -332,9 +367,8 @@ def prepare(machine, cycle, controller, soil, dt, integrator, *, gains, model, n
                     "run fewer rollouts or raise `dt`")  # fmt: skip
     stop_omega = min(STOP_OMEGA, 0.5 / dt) if integrator in FIXED_STEP else STOP_OMEGA
     x_m = MOBILISATION_DISTANCE if ground is None else ground.mobilisation_distance
-    plant = Plant(
-        machine, soil_obj, soil_model, terrain_obj, force_limits, end_stops, stop_omega, x_m
-    )
+    plant = _plant(machine, soil_obj, soil_model, terrain_obj, bool(force_limits),
+                   bool(end_stops), stop_omega, x_m)  # fmt: skip
     stateful = (
         ctrl is not None
         and hasattr(ctrl, "law")

@@ -14,8 +14,6 @@ Many rollouts run at once: the state is (B, 2n) and every quantity is batched al
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from backhoe.errors import InputError
@@ -216,19 +214,22 @@ def _result(run, rec) -> SimulationResult:
     def reference(x):
         return None if ref is None else (x[:N] if run.single else np.broadcast_to(x[:N], (B, N, n)))
 
-    result = SimulationResult(
-        t=run.t_grid[:N], q=shape(rec.q), qd=shape(rec.qd), qdd=shape(rec.qdd),
-        tau=shape(rec.tau), tau_command=shape(rec.cmd),
-        q_ref=reference(None if ref is None else ref.q),
-        qd_ref=reference(None if ref is None else ref.qd),
-        cylinder_force=shape(rec.f), soil_force=shape(rec.F),
+    t = run.t_grid[:N]
+    out = outcomes_of(rec, run, t)
+    series = dict(
+        q=shape(rec.q), qd=shape(rec.qd), qdd=shape(rec.qdd), tau=shape(rec.tau),
+        tau_command=shape(rec.cmd), cylinder_force=shape(rec.f), soil_force=shape(rec.F),
         payload_volume=None if rec.V is None else (rec.V[0, :N] if run.single else rec.V[:, :N]),
-        _machine=run.machine, end_stop_events=rec.events, success=bool(rec.ok.all()),
-        message=rec.message,
     )  # fmt: skip
-    out = outcomes_of(rec, run, result.t)
-    dropped = {k: None for k, kept in zip(RECORDABLE, run.record, strict=True) if not kept}
-    return dataclasses.replace(result, success=bool(np.all(out.success)), outcomes=out, **dropped)
+    for name, kept in zip(RECORDABLE, run.record, strict=True):
+        if not kept:
+            series[name] = None
+    return SimulationResult(
+        t=t, q_ref=reference(None if ref is None else ref.q),
+        qd_ref=reference(None if ref is None else ref.qd), **series,
+        _machine=run.machine, end_stop_events=rec.events, success=bool(np.all(out.success)),
+        message=rec.message, outcomes=out,
+    )  # fmt: skip
 
 
 def _hydraulic(machine, cycle, controller, soil, dt, integrator, *, model, noise, fast, record,
