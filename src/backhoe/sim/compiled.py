@@ -49,13 +49,12 @@ def _recording(B, N, n, tip_force, keep):
     Each series is writable and no two share an element; a series kept alive keeps the block."""
     rows = [N if k else 1 for k in keep] + [N if keep[6] and tip_force else 1]
     widths = (n, n, n, n, n, 3, 3, 1, 2)
-    sizes = [B * r * w for r, w in zip(rows, widths, strict=True)]
-    block = np.empty(sum(sizes))
-    ends = np.cumsum(sizes)
-    q, qd, qdd, tau, cmd, f, F, V, FS = (
-        block[end - size : end].reshape(B, r, w)
-        for size, end, r, w in zip(sizes, ends, rows, widths, strict=True)
-    )
+    block = np.empty(B * sum(r * w for r, w in zip(rows, widths, strict=True)))
+    views, start = [], 0
+    for r, w in zip(rows, widths, strict=True):
+        views.append(block[start : start + B * r * w].reshape(B, r, w))
+        start += B * r * w
+    q, qd, qdd, tau, cmd, f, F, V, FS = views
     if not tip_force:
         F[...] = 0.0
     rec = Recording(q, qd, qdd, tau, cmd, f, F, V[:, :, 0], N, np.ones(B, dtype=bool),
