@@ -374,7 +374,8 @@ def prepare(machine, cycle, controller, soil, dt, integrator, *, gains, model, n
         and hasattr(ctrl, "law")
         and (integrator == "solve_ivp" or (integrator == "rk4" and not hold))
     )
-    loop = Loop(ctrl, ref, B, n, noise, np.random.default_rng(seed), stateful)
+    rng = np.random.default_rng(seed) if noise > 0 else None  # 13 us, and only noise draws
+    loop = Loop(ctrl, ref, B, n, noise, rng, stateful)
     run = Run(
         machine=machine, model=model, controller=None if ctrl is None else controller, ref=ref,
         t_grid=t_grid, q0=q, qd0=qd, single=single, plant=plant, loop=loop, soil=soil_obj,
