@@ -768,3 +768,14 @@ def test_a_gain_the_law_has_no_term_for_is_refused(mini, controller, gain):
     default one), where the CLI refused it. The library now refuses it too."""
     with pytest.raises(InputError, match=rf"\['{gain}'\] apply to the cylinder-pid controller"):
         backhoe.simulate(mini, "paper-dig", controller=controller, gains={gain: 1.0}, dt=1e-2)
+
+
+def test_soil_checks_are_remembered_only_for_the_same_inputs(mini):
+    """The kernel path remembers that the numpy soil model accepted (machine, soil, model,
+    terrain, start); any other combination is checked again: loam has no DorNII blow count, so
+    Zelenin's model refuses it right after McKyes' run in the same loam was accepted."""
+    kw = dict(dt=1e-2, fast=True, soil="loam", terrain="flat:-0.8")
+    for _ in range(2):
+        assert backhoe.simulate(mini, "work-cycle", **kw).outcomes.integration_ok
+    with pytest.raises(InputError, match="zelenin.*blow_count"):
+        backhoe.simulate(mini, "work-cycle", soil_model="zelenin", **kw)

@@ -11,9 +11,11 @@ import numpy as np
 
 from backhoe.sim.kernel import codegen
 from backhoe.sim.kernel import soil as kernel_soil
+from backhoe.sim.memo import by_identity
 from backhoe.sim.recording import Recording, stats_layout
 from backhoe.sim.reference import plane_axes, stage_loads
 from backhoe.soil.interaction import soil_state
+from backhoe.soil.models import Soil
 
 __all__ = ["run_compiled"]
 
@@ -63,6 +65,26 @@ def _recording(B, N, n, tip_force, keep):
     return rec, FS
 
 
+_SOIL_CHECKED: dict = {}
+
+
+def _check_soil(run):
+    """The numpy soil model once at the start, for its checks and errors (1.5-3 ms: McKyes'
+    grid search in Python), remembered for a frozen machine and a single Soil with
+    the same model, terrain and start, which a Monte Carlo or benchmark repeats."""
+
+    def check():
+        soil_state(run.machine, run.q0, run.qd0, run.soil, run.soil_model, run.terrain,
+                   np.zeros(run.B))  # fmt: skip
+        return True
+
+    if not isinstance(run.soil, Soil) or run.soil.batch_shape:  # floats only: hash and == hold
+        check()
+        return
+    start = (run.q0.tobytes(), run.qd0.tobytes(), run.terrain.points.tobytes())
+    by_identity(_SOIL_CHECKED, (run.machine,), (run.soil, run.soil_model, start), check)
+
+
 def run_compiled(run) -> Recording:
     m, B, N = run.machine, run.B, run.t_grid.size
     ctrl, plant = run.loop.ctrl, run.plant
@@ -76,7 +98,7 @@ def run_compiled(run) -> Recording:
     euler = run.integrator == "semi-implicit-euler"
     tol = np.inf if run.tracking_tolerance is None else run.tracking_tolerance
     if run.soil is not None:  # the numpy soil model once: the same checks and errors
-        soil_state(m, run.q0, run.qd0, run.soil, run.soil_model, run.terrain, np.zeros(B))
+        _check_soil(run)
 
     def rollout(j):  # one rollout on the kernel, written into block j of the recording
         soil_j = _soil_args(run, j)
