@@ -9,7 +9,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from backhoe.sim.kernel import codegen
+from backhoe.sim.kernel import codegen, simd
 from backhoe.sim.kernel import soil as kernel_soil
 from backhoe.sim.recording import Recording, stats_layout
 from backhoe.sim.reference import plane_axes, stage_loads
@@ -48,6 +48,35 @@ def _recording(B, N, n, tip_force, keep):
                      ran=np.empty(B, dtype=np.int64))  # fmt: skip
 
 
+def _run_simd(run, rec, euler, tol, keep, rollout) -> np.ndarray:
+    """The batch on the SIMD kernel (simd.LANES rollouts per call, the calls on one thread per
+    core) into `rec`; a lane it flags is rerun by `rollout` on the one-rollout kernel. Returns
+    the samples run per rollout (B,)."""
+    m, B, N, ctrl, plant = run.machine, run.B, run.t_grid.size, run.loop.ctrl, run.plant
+    same = run.model is m or run.model.parameter_key() == m.parameter_key()
+    kernel = simd.build(m, None if same else run.model)
+    a = codegen.kernel_args(
+        m, same, run.ref.traj, run.q0[0], run.qd0[0], run.controller, np.zeros(m.n),
+        np.zeros(m.n), run.force_limits, run.end_stops, plant.stop_k, plant.stop_c, plant.lo,
+        plant.hi, euler=euler, tol=tol, keep=keep,
+    )  # fmt: skip
+    kp, kd = (np.broadcast_to(x, (B, m.n)) for x in (ctrl.kp, ctrl.kd))
+    works = simd.pack(run.q0, run.qd0, kp, kd)
+    with ThreadPoolExecutor(max_workers=min(len(works), os.cpu_count() or 1)) as pool:
+        list(pool.map(lambda w: kernel(a, w, N), works))
+    stats, last, bad = simd.unpack(works, B)
+    rec.stats[:] = stats
+    n = m.n
+    for k, x in enumerate((rec.q, rec.qd, rec.qdd, rec.tau, rec.cmd)):  # the last sample's
+        x[:, -1] = last[:, k * n : (k + 1) * n]
+    rec.f[:, -1], rec.V[:, -1] = last[:, 5 * n :], 0.0
+    ran = np.full(B, N)
+    for j in np.flatnonzero(bad):
+        ran[j] = rollout(j)
+    rec.ran[:] = ran
+    return ran
+
+
 def run_compiled(run) -> Recording:
     m, B, N = run.machine, run.B, run.t_grid.size
     ctrl, plant = run.loop.ctrl, run.plant
@@ -80,12 +109,14 @@ def run_compiled(run) -> Recording:
         rec.ran[j] = ran
         return ran
 
-    # rollout 0 first (it compiles the kernel on a first call), then the rest in parallel
-    ran = [rollout(0)]
-    if B > 1:
-        with ThreadPoolExecutor(max_workers=min(B - 1, os.cpu_count() or 1)) as pool:
-            ran += list(pool.map(rollout, range(1, B)))
-    ran = np.array(ran)
+    if B >= simd.MIN_BATCH and simd.eligible(m, run.soil, loads, keep):
+        ran = _run_simd(run, rec, euler, tol, keep, rollout)
+    else:  # rollout 0 first (it compiles the kernel on a first call), then the rest in parallel
+        ran = [rollout(0)]
+        if B > 1:
+            with ThreadPoolExecutor(max_workers=min(B - 1, os.cpu_count() or 1)) as pool:
+                ran += list(pool.map(rollout, range(1, B)))
+        ran = np.array(ran)
     shortest = int(ran.min())
     if shortest < N:
         rec.stop(shortest, f"the state became non-finite at t = {run.t_grid[shortest]:.4f} s")

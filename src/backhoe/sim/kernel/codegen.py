@@ -49,6 +49,7 @@ __all__ = [
     "build_hydraulic",
     "Build",
     "KernelArgs",
+    "kernel_args",
     "KernelOut",
     "RECORDED",
 ]
@@ -611,7 +612,6 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
     """
     same = model is machine or model.parameter_key() == machine.parameter_key()
     kernel = build(machine, None if same else model, None if soil is None else soil["unit"]).kernel
-    hyd = machine.hydraulics
     N, n = ref.q.shape
     if out is None:
         out = (
@@ -622,6 +622,17 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
             np.zeros(stats_layout(n)["size"]),
         )
     out = KernelOut(*out)
+    args = kernel_args(machine, same, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k,
+                       stop_c, lo, hi, loads, soil, euler, tol, keep)  # fmt: skip
+    ran = kernel(args, out)
+    return (ran, *out)
+
+
+def kernel_args(machine, same, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k, stop_c, lo, hi, loads=None, soil=None, euler=False, tol=np.inf, keep=None):  # fmt: skip
+    """The kernel's inputs (KernelArgs) of one rollout: run_fast's arguments, `same` whether
+    the controller's model is the plant."""
+    hyd = machine.hydraulics
+    n = ref.q.shape[1]
     keep = np.ones(len(RECORDED), np.int64) if keep is None else np.asarray(keep, np.int64)
     if soil is None:
         soil = dict(P=np.zeros(kernel_soil._SIZE), px=np.zeros(1), py=np.zeros(1),
@@ -647,8 +658,7 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
         DF=np.ascontiguousarray(soil.get("dump", np.full(1, np.nan)), dtype=float),
         tol=float(tol), keep=keep,
     )  # fmt: skip
-    ran = kernel(args, out)
-    return (ran, *out)
+    return args
 
 
 _CYLINDERS: dict = {}  # the kernel's cylinder numbers by machine
