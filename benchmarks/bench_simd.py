@@ -49,6 +49,7 @@ def main() -> None:
     ap.add_argument("--rollouts", type=int, default=64)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--lanes", type=int, help="another simd.LANES (compiled in memory)")
     args = ap.parse_args()
     m = backhoe.load_machine(args.machine)
     cap, kernel = capture(m, args.rollouts, args.integrator, args.law)
@@ -56,7 +57,13 @@ def main() -> None:
     N = a0.qref.shape[0]
     lanes = [np.array([getattr(a, x) for a, _ in cap]) for x in ("q_0", "qd_0", "kp", "kd")]
     t0 = time.perf_counter()
-    run = simd.build(m)
+    if args.lanes:
+        simd.LANES = args.lanes
+        mod = types.ModuleType("simd_lanes")
+        exec(compile(simd.source(m, None, False), "<simd>", "exec"), mod.__dict__)
+        run = mod.run_simd
+    else:
+        run = simd.build(m)
     W = simd.pack(*lanes)
     for w in W:
         run(a0, w, N)

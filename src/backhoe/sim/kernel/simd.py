@@ -30,8 +30,9 @@ from backhoe.sim.kernel import arms, codegen
 
 __all__ = ["LANES", "SLOTS", "eligible", "build", "source"]
 
-#: rollouts per vector loop (two ymm registers of float64 per value with AVX2)
-LANES = 8
+#: rollouts per vector loop (one ymm register of float64 with AVX2; 8 ran as fast and compiled
+#: 15 % slower)
+LANES = 4
 
 # the work array's slots per lane (n = 3)
 _J = range(3)
