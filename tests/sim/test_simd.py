@@ -12,7 +12,7 @@ import pytest
 import backhoe
 from backhoe.sim.kernel import codegen, simd
 
-B = 19  # two full groups of simd.LANES = 8 and a partial one
+B = 19  # not a multiple of simd.LANES (4): a last group with spare lanes
 
 
 def _gains(n, seed):
@@ -52,7 +52,11 @@ def test_simd_batch_equals_the_one_rollout_kernel(monkeypatch, controller, integ
     # a tolerance half the rollouts keep, so that the first-exceeded times are compared too
     err = _run(monkeypatch, False, **kw).tracking_error_max.max(axis=1)
     kw["tracking_tolerance"] = float(np.median(err))
-    a, b = _run(monkeypatch, True, **kw), _run(monkeypatch, False, **kw)
+    calls, one = [], codegen.run_fast
+    monkeypatch.setattr(codegen, "run_fast", lambda *x, **k: calls.append(1) or one(*x, **k))
+    a = _run(monkeypatch, True, **kw)
+    assert not calls  # every rollout ran on the SIMD kernel
+    b = _run(monkeypatch, False, **kw)
     span = np.ptp(backhoe.simulate(m, "paper-dig", dt=1e-2, fast=False).q_ref, axis=0).max()
     _assert_same(a, b, span)
     # the first-exceeded times were exercised: some rollouts left the tolerance, some not
