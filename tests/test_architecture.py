@@ -30,6 +30,7 @@ LAYERS = {
     "cycles": 6,
     "control": 7,
     "sim": 8,
+    "env": 8.5,
     "report": 9,
     "cli": 10,
 }
