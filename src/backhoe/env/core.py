@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from backhoe.env.fast import KernelSteps, numba_available
 from backhoe.errors import InputError
 from backhoe.hydraulics.api import joint_limits
 from backhoe.hydraulics.geometry import cylinder_kinematics
@@ -45,7 +46,7 @@ class Task:
                  episode_length=None, action="torque", normalize=True, torque_scale=None,
                  force_limits=True, end_stops=True, start_noise=0.0,
                  energy_floor=ENERGY_FLOOR, relief_penalty=RELIEF_PENALTY,
-                 stop_penalty=STOP_PENALTY, terminate_full=True):  # fmt: skip
+                 stop_penalty=STOP_PENALTY, terminate_full=True, fast=False):  # fmt: skip
         m = load_machine(machine) if isinstance(machine, str) else machine
         if m.hydraulics is None:
             raise InputError("`machine` needs cylinders ([hydraulics]) for the digging task")
@@ -104,6 +105,10 @@ class Task:
         self.density = getattr(self.run.plant, "density", 0.0)
         self.scale = self._scale(torque_scale)
         self.state = None
+        if fast not in (None, True, False):
+            raise InputError(f"`fast` must be None, True or False; got {fast!r}")
+        use = fast if fast is not None else numba_available()
+        self.kernel = KernelSteps(self) if use else None  # the compiled steps, or numpy
 
     # ---- spaces -----------------------------------------------------------------------------
 
@@ -159,7 +164,7 @@ class Task:
             B, n = self.B, self.n
             self.state = dict(q=np.zeros((B, n)), qd=np.zeros((B, n)), payload=np.zeros(B),
                               mob=np.zeros(B), dumped=np.zeros(B), i=np.zeros(B, dtype=int),
-                              cmd=np.zeros((B, n)))  # fmt: skip
+                              cmd=np.zeros((B, n)), warm=np.full((B, 3), np.nan))  # fmt: skip
         s = self.state
         q = self.run.q0[rows].copy()
         if self.start_noise > 0:
@@ -167,7 +172,20 @@ class Task:
         s["q"][rows], s["qd"][rows] = q, self.run.qd0[rows]
         for key in ("payload", "mob", "dumped", "i"):
             s[key][rows] = 0
-        s["cmd"][rows] = 0.0
+        s["cmd"][rows], s["warm"][rows] = 0.0, np.nan
+
+    def held(self, action):
+        """The command (b, n) held over a control step for the actions (b, n): joint torques
+        [N m], or the swing's torques [N m] and the cylinders' forces [N]."""
+        a = np.asarray(action, dtype=float)
+        if self.action == "torque":
+            return a * self.scale if self.normalize else a.copy()
+        out = a.copy()
+        if self.normalize:
+            f = a[:, self.k :]
+            out[:, : self.k] *= self.scale[: self.k]
+            out[:, self.k :] = np.where(f >= 0, f * self.push, f * self.pull)
+        return out
 
     def command(self, rows, action, q):
         """The torque command (b, n) [N m] at angles q (b, n) for the actions (b, n)."""
@@ -186,7 +204,10 @@ class Task:
     def step(self, rows, action):
         """One control step of the episodes `rows` (indices sharing one sample index) under
         `action` (b, n). Returns (observation (b, 3 + 2n + 4), reward (b,), terminated (b,),
-        truncated (b,), info dict of (b,) arrays)."""
+        truncated (b,), info dict of (b,) arrays). On the compiled kernel the rows may be at
+        different sample indices."""
+        if self.kernel is not None:
+            return self._step_kernel(rows, action)
         s, run = self.state, self.run
         i0 = int(s["i"][rows[0]])
         q, qd = s["q"][rows], s["qd"][rows]
@@ -216,6 +237,40 @@ class Task:
         s["q"][rows], s["qd"][rows], s["payload"][rows] = q, qd, payload
         s["mob"][rows], s["dumped"][rows], s["i"][rows], s["cmd"][rows] = mob, dumped, i1, cmd
         obs, ok = self.observe(rows, cmd)
+        return self._outcome(obs, ok, payload, start, energy, relief, stops, blown, i1)
+
+    def _step_kernel(self, rows, action):
+        """Task.step on the compiled kernel (backhoe.env.fast)."""
+        s, k, c = self.state, self.sub, self.k
+        X = np.column_stack([s["payload"][rows], s["mob"][rows], s["warm"][rows],
+                             s["dumped"][rows]])  # fmt: skip
+        I0 = s["i"][rows].copy()
+        Q, QD, TAU, CMD, F, FS, PV, RAN = self.kernel.run(s["q"][rows], s["qd"][rows],
+                                                          self.held(action), X, I0)  # fmt: skip
+        h = np.diff(self.run.t_grid)[I0[:, None] + np.arange(k)]  # (b, k) [s]
+        energy = np.sum(h * np.sum(np.maximum(TAU[:, :k] * QD[:, :k], 0.0), axis=2), axis=1)
+        tc, uc = TAU[:, :k, c:], CMD[:, :k, c:]
+        relief = np.sum(np.abs(tc - uc) > 1e-9 * (np.abs(uc) + 1), axis=(1, 2)).astype(float)
+        stops = np.sum((Q[:, :k] > self.hi) | (Q[:, :k] < self.lo), axis=(1, 2)).astype(float)
+        blown = RAN < I0 + k + 1
+        q, qd = (
+            np.where(blown[:, None], np.nan, Q[:, k]),
+            np.where(blown[:, None], np.nan, QD[:, k]),
+        )
+        start, payload = s["payload"][rows].copy(), PV[:, k]
+        s["q"][rows], s["qd"][rows], s["payload"][rows], s["mob"][rows] = q, qd, payload, X[:, 1]
+        s["warm"][rows], s["dumped"][rows], s["cmd"][rows] = X[:, 2:5], X[:, 5], CMD[:, k]
+        s["i"][rows] = I0 + k
+        obs = np.concatenate([q, qd, F[:, k], self.kernel.tip_force(q, FS[:, k]),
+                              payload[:, None]], axis=1)  # fmt: skip
+        obs, ok = self._box(obs, ~blown & np.all(np.abs(q) < BLOW_UP, axis=1))
+        return self._outcome(obs, ok, payload, start, energy, relief, stops, blown, I0 + k)
+
+    def _outcome(self, obs, ok, payload, start, energy, relief, stops, blown, i1):
+        """(observation, reward, terminated, truncated, info) of a control step ending at the
+        sample(s) i1 from its observation, whether it is in bounds `ok`, the payload [m^3] at
+        its start and end, energy [J], relief and end-stop samples and `blown` (each (b,))."""
+        run = self.run
         gained = self.density * (payload - start)  # kg
         reward = (gained / (energy + self.energy_floor) * 1e3 - self.relief_penalty * relief
                   - self.stop_penalty * stops)  # fmt: skip
@@ -224,7 +279,7 @@ class Task:
             terminated |= payload >= self.capacity
         truncated = ~terminated & (i1 >= self.steps * self.sub)
         info = dict(energy=energy, payload_gained=gained, relief_samples=relief,
-                    stop_samples=stops, t=np.full(len(rows), run.t_grid[i1]))  # fmt: skip
+                    stop_samples=stops, t=np.broadcast_to(run.t_grid[i1], blown.shape).copy())  # fmt: skip
         return obs, np.where(np.isfinite(reward), reward, -1e3), terminated, truncated, info
 
     def observe(self, rows, cmd=None):
@@ -239,6 +294,10 @@ class Task:
         qs, qds = np.where(finite[:, None], q, 0.0), np.where(finite[:, None], qd, 0.0)
         _, f, _, F, _, _ = rk4.outputs(run, t, qs, qds, s["payload"][rows], s["mob"][rows], cmd)
         obs = np.concatenate([q, qd, f, F, s["payload"][rows, None]], axis=1)
+        return self._box(obs, finite)
+
+    def _box(self, obs, finite):
+        """(the observation clipped into its box, within it and finite (b,))."""
         low, high = self.observation_bounds()
         ok = finite & np.all((obs >= low) & (obs <= high), axis=1)
         obs = np.clip(np.nan_to_num(obs), low, high)

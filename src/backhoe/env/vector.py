@@ -10,7 +10,6 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from backhoe.env.core import Task
-from backhoe.env.fast import compiled_plant
 from backhoe.errors import InputError
 
 __all__ = ["DiggingVectorEnv"]
@@ -18,19 +17,17 @@ __all__ = ["DiggingVectorEnv"]
 
 class DiggingVectorEnv(gym.vector.VectorEnv):
     """`num_envs` copies of :class:`backhoe.env.DiggingEnv` with the same options, stepped
-    together. `fast` (None, True, False): the rigid-body dynamics of the batch on the compiled
-    kernel (numba, extra ``fast``) instead of numpy; None uses it when numba is installed."""
+    together. `fast` (None, True, False): the control steps on the compiled kernel (numba,
+    extra ``fast``; backhoe.env.fast) instead of numpy; None uses it when numba is installed."""
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs=1, *, fast=None, **options):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise InputError(f"`num_envs` must be an integer >= 1; got {num_envs!r}")
-        if fast not in (None, True, False):
-            raise InputError(f"`fast` must be None, True or False; got {fast!r}")
         self.num_envs = int(num_envs)
-        self.task = Task(self.num_envs, **options)
-        self.fast = compiled_plant(self.task, fast)
+        self.task = Task(self.num_envs, fast=fast, **options)
+        self.fast = self.task.kernel is not None
         low, high = self.task.observation_bounds()
         self.single_observation_space = gym.spaces.Box(low, high, dtype=np.float64)
         alow, ahigh = self.task.action_bounds()
@@ -62,8 +59,10 @@ class DiggingVectorEnv(gym.vector.VectorEnv):
             obs[again] = self.task.observe(again)[0]
         live = np.flatnonzero(~self._done)
         index = self.task.state["i"][live]
-        for i in np.unique(index):
-            rows = live[index == i]
+        groups = [live] if self.fast else [live[index == i] for i in np.unique(index)]
+        for rows in groups:  # the kernel steps rows at different samples in one call
+            if rows.size == 0:
+                continue
             o, r, te, tr, inf = self.task.step(rows, a[rows])
             obs[rows], reward[rows], term[rows], trunc[rows] = o, r, te, tr
             for key, v in inf.items():

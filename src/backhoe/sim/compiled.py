@@ -17,10 +17,10 @@ from backhoe.sim.reference import plane_axes, stage_loads
 from backhoe.soil.interaction import soil_state
 from backhoe.soil.models import Soil
 
-__all__ = ["run_compiled"]
+__all__ = ["run_compiled", "soil_args"]
 
 
-def _soil_args(run, j):
+def soil_args(run, j):
     """The kernel's soil arguments for rollout j, or None without soil."""
     if run.soil is None:
         return None
@@ -130,7 +130,7 @@ def run_compiled(run) -> Recording:
         _check_soil(run)
 
     def rollout(j):  # one rollout on the kernel, written into block j of the recording
-        soil_j = _soil_args(run, j)
+        soil_j = soil_args(run, j)
         mine = (rec.q[j], rec.qd[j], rec.qdd[j], rec.tau[j], rec.cmd[j], rec.f[j],
                 FS[j], rec.V[j], rec.stats[j])  # fmt: skip
         ran, Qf, *_, FSf, _, _ = codegen.run_fast(

@@ -316,10 +316,17 @@ def _kernel_source(
                             if (r, c) not in zero)  # fmt: skip
             emit(ind, f"{a.format(j=r)} = (e{r}{terms}) / A{r}{r}")
 
+    outs = ", ".join(KernelOut._fields)
     emit(0, "@_jit", "def run(a, out):")
-    emit(1, *(f"{name} = a.{name}" for name in KernelArgs._fields))
-    emit(1, *(f"{name} = out.{name}" for name in KernelOut._fields))
-    emit(1, "N = qref.shape[0]", "gx, gy, gz = g[0], g[1], g[2]")
+    emit(1, f"return loop(a, {names('out.{j}', KernelOut._fields)}, a.q_0, a.qd_0, a.q_0, "
+         "out.ST, 0, a.qref.shape[0], False)")  # fmt: skip
+    emit(0, "", "", *_RUN_ENVS.format(outs=outs, rows=names("{j}[b]", KernelOut._fields))
+         .strip().splitlines(), "", "")  # fmt: skip
+    # one rollout over samples i0..N-1 from (q_0, qd_0) and, with `resume`, from the payload,
+    # mobilisation, soil warm start and dump start X (6,), written back as of sample N - 1
+    emit(0, "@_jit", f"def loop(a, {outs}, q_0, qd_0, U, X, i0, N, resume):")
+    emit(1, *(f"{name} = a.{name}" for name in KernelArgs._fields if name not in ("q_0", "qd_0")))
+    emit(1, "gx, gy, gz = g[0], g[1], g[2]")
     for name, arr in (("kp", "kp"), ("kd", "kd"), ("off", "off"), ("lo", "lo"), ("hi", "hi"),
                       ("sk", "sk"), ("sc", "sc"), ("visc", "visc"), ("coul", "coul"),
                       ("q", "q_0"), ("v", "qd_0")):  # fmt: skip
@@ -336,14 +343,19 @@ def _kernel_source(
         "mob = 0.0",
         "warm = cwarm = swarm = np.nan",
         "dumped = 0.0",
+        "if resume:",
+        "    pay, mob, warm, cwarm, swarm, dumped = X[0], X[1], X[2], X[3], X[4], X[5]",
+        *(f"u{j} = 0.0" for j in J),
     )
     emit(1, *(f"k{x} = keep[{c}]" for c, x in enumerate(RECORDED)))
     # the outcome statistics, accumulated over the samples (stats_layout)
     emit(1, names("em{j}") + " = " + names("np.nan"), names("ns{j}") + " = " + names("0"),
          "nf0 = nf1 = nf2 = 0", "first = -1", "nonfin = 0", "ran = N")  # fmt: skip
-    emit(1, "for i in range(N):")
+    emit(1, "for i in range(i0, N):")
     finite = " and ".join(f"isfinite(q{j}) and isfinite(v{j})" for j in J)
     emit(2, f"if not ({finite} and isfinite(pay)):", "    ran = i", "    break")
+    emit(2, "row = i - i0", "if resume and i == N - 1:  # the state the next call starts from",
+         "    X[0], X[1], X[2], X[3], X[4], X[5] = pay, mob, warm, cwarm, swarm, dumped")  # fmt: skip
     state = names("q{j}") + ", " + names("v{j}")
     # the controller, from its own model, held over the step
     trig(2, "q{j}")
@@ -360,7 +372,7 @@ def _kernel_source(
         )
     for r in J:
         emit(3, f"u{r} = o[{n * n + r}]" + "".join(f" + o[{r * n + c}] * r{c}" for c in J))
-    emit(2, "else:  # PD with gravity compensation")
+    emit(2, "elif law == 1:  # PD with gravity compensation")
     emit(
         3,
         f"gm = grav_model_cs({TRIG}, gx, gy, gz)"
@@ -369,16 +381,26 @@ def _kernel_source(
     )
     for j in J:
         emit(3, f"u{j} = kp{j} * (qref[i, {j}] - q{j}) + kd{j} * (qdref[i, {j}] - v{j}) + gm[{j}]")
+    # an agent's command U held over the call: torques (2), or the swing's torques and the
+    # cylinders' forces through the arms at each sample's angles (3), the last sample keeping
+    # the step's torques (what the numpy environment applies and observes)
+    emit(2, "elif law == 2:", *(f"    u{j} = U[{j}]" for j in J))
+    emit(2, "elif i == i0 or i < N - 1:", *(f"    u{j} = U[{j}]" for j in range(k)))
+    emit(
+        3,
+        f"ds0, ds1, ds2 = arms_cs({PLANAR}, geo)",
+        *(f"u{k + c} = ds{c} * U[{k + c}]" for c in C3),
+    )
     applied(2, "q{j}", record=True)
     emit(2, "if not (same and law == 0):  # else the plant's M, C qd + G at (q, qd) are in o")
     emit(3, f"o = dyn_plant_cs({TRIG}, {names('v{j}')}, gx, gy, gz)")
     emit(2, "pay1 = pay", "mob1 = mob")
     accel(2, "q{j}", "v{j}", "a1_{j}", 1)
     for j in J:
-        emit(2, f"Q[i * kQ, {j}], QD[i * kQD, {j}], QDD[i * kQDD, {j}] = q{j}, v{j}, a1_{j}")
-        emit(2, f"TAU[i * kTAU, {j}], CMD[i * kCMD, {j}] = t{j}, u{j}")
-    emit(2, "F[i * kF, 0], F[i * kF, 1], F[i * kF, 2] = f0, f1, f2",
-         "FS[i * kFS, 0], FS[i * kFS, 1], PV[i * kPV] = sfx, sfy, pay")  # fmt: skip
+        emit(2, f"Q[row * kQ, {j}], QD[row * kQD, {j}], QDD[row * kQDD, {j}] = q{j}, v{j}, a1_{j}")
+        emit(2, f"TAU[row * kTAU, {j}], CMD[row * kCMD, {j}] = t{j}, u{j}")
+    emit(2, "F[row * kF, 0], F[row * kF, 1], F[row * kF, 2] = f0, f1, f2",
+         "FS[row * kFS, 0], FS[row * kFS, 1], PV[row * kPV] = sfx, sfy, pay")  # fmt: skip
     L.extend(_stats_lines(2, n))
     emit(2, "if i == N - 1:", "    break")
     emit(2, "h = T[i + 1] - T[i]  # the sample grid shortens steps to fit segment durations")
@@ -443,6 +465,18 @@ def _stats_lines(ind: int, n: int) -> list[str]:
     return ["    " * ind + s for s in lines]
 
 
+# B rollouts b0..b1-1 of one call each (the environments' step, backhoe.env): rollout b from
+# the angles Q0[b], rates QD0[b] and resume state X[b] at sample I0[b], k steps under U[b] held;
+# RAN[b] the sample it stopped before (I0[b] + k + 1 when it ran through)
+_RUN_ENVS = """
+@_jit
+def run_envs(a, {outs}, Q0, QD0, U, X, I0, RAN, b0, b1, k):
+    for b in range(b0, b1):
+        RAN[b] = loop(a, {rows}, Q0[b], QD0[b], U[b], X[b], I0[b], I0[b] + k + 1, True)
+    return b1 - b0
+"""
+
+
 # qdd = M^-1 e for 3 joints: the cofactors c_ij of A (= M), (M^-1)_ij = c_ji / det
 _CRAMER3 = """
 c00 = A11 * A22 - A12 * A21
@@ -479,7 +513,9 @@ def _payload_lines(ind: int, grown: str, mobilised: str) -> list[str]:
 def _module_source(plant, model, unit, on_disk: bool) -> str:
     """The generated module: closed forms of the plant (dyn_plant), of the controller's model
     (dyn_model, grav_model; the plant's when `model` is None) and, with soil, of the unit
-    payload (dyn_unit), and the loop ``run(a: KernelArgs, out: KernelOut) -> steps run``."""
+    payload (dyn_unit), and the loop ``run(a: KernelArgs, out: KernelOut) -> steps run`` (law 0
+    computed torque, 1 PD with gravity compensation), with ``run_envs`` stepping many rollouts
+    a few samples each under held commands (law 2 torques, 3 cylinder forces), resumable."""
     parts = [
         '"""Generated by backhoe.sim.kernel.codegen for one machine; do not edit."""',
         "from math import cos, isfinite, pi, sin, sqrt, tanh\n\n"
@@ -574,6 +610,7 @@ class Build:
     key: str
     source_hit: bool
     path: str | None
+    envs: object = None  # run_envs: B rollouts of a few samples each (backhoe.env's step)
 
     @property
     def compiled_hit(self) -> bool:
@@ -617,9 +654,13 @@ def _build(machine, model, unit) -> Build:
     key = cache.key("kernel", *parts, *_DEPENDS)
     if key not in _BUILDS:
         mod, hit = cache.load_module(
-            "kernel", f"k_{key}", functools.partial(_module_source, machine, model, unit), ("run",)
+            "kernel",
+            f"k_{key}",
+            functools.partial(_module_source, machine, model, unit),
+            ("run", "run_envs"),
         )
-        b = Build(kernel=mod.run, key=key, source_hit=hit, path=getattr(mod, "__file__", None))
+        b = Build(kernel=mod.run, key=key, source_hit=hit, path=getattr(mod, "__file__", None),
+                  envs=mod.run_envs)  # fmt: skip
         if b.path is None:
             cache.notice("compiling the simulation kernel in memory (the cache folder "
                          f"{cache.cache_dir()} is not writable)")  # fmt: skip
