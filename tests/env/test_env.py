@@ -115,10 +115,13 @@ def test_normalised_actions_span_the_capacities(mini):
     )
 
 
-def test_passes_gymnasiums_env_checker(short, mini):
+@pytest.mark.parametrize("action", ["torque", "force", "spool"])
+def test_passes_gymnasiums_env_checker(short, mini, action):
     from gymnasium.utils.env_checker import check_env
 
-    check_env(DiggingEnv(machine=mini, cycle=short, dt=DT, **GROUND), skip_render_check=True)
+    dt = 1e-3 if action == "spool" else DT
+    env = DiggingEnv(machine=mini, cycle=short, dt=dt, action=action, **GROUND)
+    check_env(env, skip_render_check=True)
 
 
 def test_registered_on_import_and_made_by_id():
@@ -184,7 +187,8 @@ def test_vector_env_resets_an_ended_episode_on_the_next_step(mini):
 @pytest.mark.parametrize(
     ("kw", "match"),
     [
-        (dict(action="spool"), "`action` must be one of"),
+        (dict(action="pressure"), "`action` must be one of"),
+        (dict(action="spool", torque_scale=[1.0, 2.0, 3.0]), 'not for action="spool"'),
         (dict(control_period=0.015), "`control_period` must be a whole multiple"),
         (dict(dt=-1.0), "`dt` must be > 0"),
         (dict(cycle=None), "start pose `q0`"),
@@ -207,3 +211,66 @@ def test_energy_floor_is_the_reward_unit(mini):
         info["relief_samples"] + info["stop_samples"]
     )
     assert math.isfinite(reward)
+
+
+@pytest.mark.parametrize(("action", "every"), [("torque", 1), ("force", 2)])
+def test_compiled_vector_env_equals_numpy_single_envs(short, mini, action, every, requires_numba):
+    """The control steps on the compiled kernel (held torques or cylinder forces, resumed from
+    step to step, episodes ending at different steps) equal single numpy environments with
+    soil and payload acting, to 1e-9 (the kernel's fast-math rounding)."""
+    B = 3
+    kw = dict(machine=mini, cycle=short, dt=DT, action=action, control_period=every * DT, **GROUND)
+    vec = DiggingVectorEnv(B, fast=True, start_noise=0.02, **kw)
+    assert vec.fast
+    obs, _ = vec.reset(seed=11)
+    singles = [DiggingEnv(q0=obs[j, :3], fast=False, **kw) for j in range(B)]
+    for s in singles:
+        s.reset(seed=0)
+    rng = np.random.default_rng(5)
+    for _ in range(60 // every):
+        a = rng.uniform(-0.3, 0.3, (B, 3))
+        obs, reward, term, trunc, info = vec.step(a)
+        for j, s in enumerate(singles):
+            o, r, te, tr, inf = s.step(a[j])
+            np.testing.assert_allclose(obs[j], o, rtol=1e-9, atol=1e-9)
+            assert reward[j] == pytest.approx(r, rel=1e-9, abs=1e-9)
+            assert info["energy"][j] == pytest.approx(inf["energy"], rel=1e-9)
+            assert (term[j], trunc[j]) == (te, tr)
+        if term.any() or trunc.any():
+            break
+    assert obs[:, -1].max() > 1e-3  # the soil filled some bucket: payload and soil acted
+
+
+def test_spool_env_equals_simulate_under_the_spool_log(short, mini):
+    """action="spool": the env under a spool sequence held over 5 ms steps is the one
+    simulate(actuation="hydraulic") run driven by that spool log, sample for sample (the
+    kernel's state carried between steps), with soil and payload."""
+    from backhoe.cycles.joystick import SpoolLog
+
+    dt, every = 1e-3, 5
+    env = DiggingEnv(machine=mini, cycle=short, dt=dt, control_period=every * dt,
+                     action="spool", **GROUND)  # fmt: skip
+    rng = np.random.default_rng(3)
+    acts = np.clip(np.array([-0.3, 0.8, 0.2]) + rng.normal(0, 0.2, (100, 3)), -1, 1)
+    obs = [env.reset(seed=0)[0]]
+    for a in acts:
+        obs.append(env.step(a)[0])
+    obs = np.array(obs)
+    t = np.arange(len(acts) * every + 1) * dt
+    spool = np.repeat(acts, every, axis=0)
+    log = SpoolLog(t=t, spool=np.vstack([spool, spool[-1:]]), functions=("boom", "arm", "bucket"))
+    ref = backhoe.simulate(mini, short, controller=log, actuation="hydraulic", dt=dt, **GROUND)
+    i = np.arange(len(obs)) * every
+    np.testing.assert_allclose(obs[:, :3], ref.q[i], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(obs[:, 3:6], ref.qd[i], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(obs[:, 6:9], ref.pressure[i, :, 0], rtol=1e-12, atol=1e-3)
+    np.testing.assert_allclose(obs[:, 9:12], ref.pressure[i, :, 1], rtol=1e-12, atol=1e-3)
+    np.testing.assert_allclose(obs[:, -1], ref.payload_volume[i], rtol=0, atol=1e-15)
+    assert obs[-1, -1] > 0.01  # m^3: the bucket filled
+
+
+def test_spool_action_outside_its_range_is_an_input_error(short, mini):
+    env = DiggingEnv(machine=mini, cycle=short, dt=1e-3, action="spool", **GROUND)
+    env.reset(seed=0)
+    with pytest.raises(InputError, match=r"spool action must be in \[-1, 1\]"):
+        env.step(np.array([0.0, 1.5, 0.0]))

@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from backhoe.env.fast import KernelSteps, numba_available
+from backhoe.env.spool import SpoolTask
 from backhoe.errors import InputError
 from backhoe.hydraulics.api import joint_limits
 from backhoe.hydraulics.geometry import cylinder_kinematics
@@ -21,16 +22,24 @@ from backhoe.sim import rk4
 from backhoe.sim.ivp import BLOW_UP
 from backhoe.sim.setup import prepare, real
 
-__all__ = ["Task", "ACTIONS", "ENERGY_FLOOR", "RELIEF_PENALTY", "STOP_PENALTY", "RATE_BOUND",
+__all__ = ["Task", "make_task", "ACTIONS", "ENERGY_FLOOR", "RELIEF_PENALTY", "STOP_PENALTY", "RATE_BOUND",
            "ANGLE_MARGIN", "FORCE_BOUND"]  # fmt: skip
 
-ACTIONS = ("torque", "force")
+ACTIONS = ("torque", "force", "spool")
 ENERGY_FLOOR = 100.0  # J: added to a step's energy in the reward's denominator
 RELIEF_PENALTY = 0.1  # reward per cylinder and sample at its relief limit
 STOP_PENALTY = 0.1  # reward per joint and sample past its stroke end
 RATE_BOUND = 50.0  # rad/s: |qd| beyond it ends an episode (terminated: a blow-up)
 ANGLE_MARGIN = 1.0  # rad: q beyond the stroke-limited range by this ends an episode
 FORCE_BOUND = 1e7  # N: the observation's bound of the tip (soil) force components
+
+
+def make_task(B, **options):
+    """The task of B episodes for the options: :class:`Task` for torque and force actions,
+    :class:`backhoe.env.spool.SpoolTask` for spool commands (``action="spool"``)."""
+    if options.get("action") == "spool":
+        return SpoolTask(B, **options)
+    return Task(B, **options)
 
 
 def _held(t, q, qd, ref):  # the run's controller slot; the task passes its commands itself

@@ -5,7 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from backhoe.env.core import Task
+from backhoe.env.core import make_task
 
 __all__ = ["DiggingEnv"]
 
@@ -25,7 +25,7 @@ class DiggingEnv(gym.Env):
     metadata = {"render_modes": []}
 
     def __init__(self, **options):
-        self.task = Task(1, **options)
+        self.task = make_task(1, **options)
         low, high = self.task.observation_bounds()
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float64)
         alow, ahigh = self.task.action_bounds()

@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from backhoe.env.core import Task
+from backhoe.env.core import make_task
 from backhoe.errors import InputError
 
 __all__ = ["DiggingVectorEnv"]
@@ -26,7 +26,7 @@ class DiggingVectorEnv(gym.vector.VectorEnv):
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise InputError(f"`num_envs` must be an integer >= 1; got {num_envs!r}")
         self.num_envs = int(num_envs)
-        self.task = Task(self.num_envs, fast=fast, **options)
+        self.task = make_task(self.num_envs, fast=fast, **options)
         self.fast = self.task.kernel is not None
         low, high = self.task.observation_bounds()
         self.single_observation_space = gym.spaces.Box(low, high, dtype=np.float64)

@@ -313,13 +313,14 @@ def _rigid_numpy(machine):
 Entries = namedtuple("Entries", "run evaluate")
 
 
-def entries(machine, unit=None) -> Entries:
+def entries(machine, unit=None, compiled=None) -> Entries:
     """The kernel's entry points for `machine` (and, with soil, its unit payload machine):
     run(a, out, ws, i0, i1) steps samples i0..i1-1 and returns where it stopped;
     evaluate(y, xc, dy, aux, Jm, cols, jac, a, ws) is the right-hand side (and with `jac` its
     Jacobian). Compiled when numba is installed, else the same body executed as plain Python on
-    the numpy closed forms (the same numbers, about 15 ms per step)."""
-    if kernel.available():
+    the numpy closed forms (the same numbers, about 15 ms per step); `compiled` False takes
+    that path with numba installed too."""
+    if kernel.available() if compiled is None else compiled:
         from backhoe.sim.kernel import codegen  # imports numba: only when used
 
         mod = codegen.build_hydraulic(machine, unit)
