@@ -1,6 +1,7 @@
 """Environment throughput: steps per second of backhoe.env.DiggingEnv (one episode) and of
 DiggingVectorEnv at B = 1, 16, 256, 4096 (env-steps/s: B times the batch steps), numpy and
-compiled rigid-body paths, beside the compiled rollout rate of backhoe.simulate (rollout-steps/s
+compiled paths (fast=False / True), torque actions at --dt and spool actions (the hydraulic
+circuit) at --spool-dt, beside the compiled rollout rate of backhoe.simulate (rollout-steps/s
 of one call on the kernel) for scale. Random normalised actions; best of --repeats; the load
 average is printed before and after. Run by hand: it is not a test and asserts nothing.
 
@@ -40,6 +41,7 @@ def main(argv=None) -> None:
     ap.add_argument("--steps", type=int, default=20)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--dt", type=float, default=1e-2)
+    ap.add_argument("--spool-dt", type=float, default=1e-3, help="the spool actions' step [s]")
     ap.add_argument("--soil", default=None, help="soil preset (default: none, the cycle's loads)")
     args = ap.parse_args(argv)
     ground = dict(soil=args.soil, terrain="flat:-0.8" if args.soil else None)
@@ -48,17 +50,24 @@ def main(argv=None) -> None:
     print(f"{cpu_model()}, {usable_cpus()} usable CPUs, Python {platform.python_version()}, "
           f"load {os.getloadavg()[0]:.2f}; dt {args.dt:g} s, soil {args.soil}")  # fmt: skip
     rng = np.random.default_rng(0)
-    env = DiggingEnv(**kw)
-    a1 = rng.uniform(-0.05, 0.05, 3)
-    r = rate(lambda: env.step(a1), lambda: env.reset(seed=0), args.steps, 1, args.repeats)
-    print(f"| DiggingEnv | 1 | numpy | {r:,.0f} |")
-    for B in args.batches:
+    for action, dt in (("torque", args.dt), ("spool", args.spool_dt)):
+        akw = dict(kw, action=action, dt=dt)
         for fast in (False, True):
-            vec = DiggingVectorEnv(B, fast=fast, **kw)
-            a = rng.uniform(-0.05, 0.05, (B, 3))
-            r = rate(lambda vec=vec, a=a: vec.step(a), lambda vec=vec: vec.reset(seed=0),
-                     args.steps, B, args.repeats)  # fmt: skip
-            print(f"| DiggingVectorEnv | {B} | {'compiled' if fast else 'numpy'} | {r:,.0f} |")
+            env = DiggingEnv(fast=fast, **akw)
+            a1 = rng.uniform(-0.05, 0.05, 3)
+            r = rate(lambda env=env, a1=a1: env.step(a1), lambda env=env: env.reset(seed=0),
+                     args.steps, 1, args.repeats)  # fmt: skip
+            print(f"| DiggingEnv | {action} | 1 | {'compiled' if fast else 'numpy'} | {r:,.0f} |")
+        for B in args.batches:
+            for fast in (False, True):
+                if action == "spool" and not fast and B > 16:
+                    continue  # the plain-Python circuit: about 15 ms per sample
+                vec = DiggingVectorEnv(B, fast=fast, **akw)
+                a = rng.uniform(-0.05, 0.05, (B, 3))
+                r = rate(lambda vec=vec, a=a: vec.step(a), lambda vec=vec: vec.reset(seed=0),
+                         args.steps, B, args.repeats)  # fmt: skip
+                path = "compiled" if fast else "numpy"
+                print(f"| DiggingVectorEnv | {action} | {B} | {path} | {r:,.0f} |")
     m = backhoe.load_machine("mini-backhoe")
     backhoe.simulate(m, "work-cycle", dt=args.dt, fast=True, record="outcomes", **ground)
     best = 0.0
@@ -66,7 +75,9 @@ def main(argv=None) -> None:
         t = time.perf_counter()
         res = backhoe.simulate(m, "work-cycle", dt=args.dt, fast=True, record="outcomes", **ground)
         best = max(best, (res.t.size - 1) / (time.perf_counter() - t))
-    print(f"| simulate (compiled kernel, computed torque) | 1 rollout | compiled | {best:,.0f} |")
+    print(
+        f"| simulate (compiled kernel, computed torque) | - | 1 rollout | compiled | {best:,.0f} |"
+    )
     print(f"load {os.getloadavg()[0]:.2f}")
 
 
