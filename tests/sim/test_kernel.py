@@ -546,6 +546,6 @@ def test_kernel_solve_leaves_out_exact_zeros_of_the_mass_matrix(swing):
     for m in (swing, unit):
         zeros = codegen.zero_entries(m)
         assert zeros == {(0, 1), (0, 2), (0, 3), (1, 0), (2, 0), (3, 0)}
-        M = backhoe.mass_matrix(m, q)
+        M = backhoe.mass_matrix(m, q, fast=False)  # the recursion (fast-math sums round)
         for r, c in zeros:
             assert np.all(M[:, r, c] == 0.0)
