@@ -26,6 +26,7 @@ LAYERS = {
     "hydraulics": 4,
     "soil": 4,
     "machines": 5,
+    "export": 5.2,
     "design": 5.5,
     "cycles": 6,
     "control": 7,

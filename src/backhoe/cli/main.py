@@ -19,6 +19,7 @@ from backhoe.cli import (
     convert,
     cycles,
     dynamics,
+    export,
     hydraulics,
     lift,
     report,
@@ -46,6 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
         working_range,
         lift,
         report,
+        export,
     ):
         group.add_parsers(sub)
     return p
