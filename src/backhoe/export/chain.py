@@ -121,7 +121,8 @@ def base_rotation(machine: Machine) -> np.ndarray:
     Rx(90 deg) for a 3-DOF one (y_0 up becomes z up, x forward stays); a gravity vector that is
     not along -z after it (a machine on a slope) is then turned onto -z by the smallest rotation.
     """
-    R0 = np.eye(3) if machine.has_swing else _rx(math.pi / 2)
+    quarter = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # Rx(90 deg), exact
+    R0 = np.eye(3) if machine.has_swing else quarter
     g = R0 @ np.asarray(machine.gravity, dtype=float)
     norm = float(np.linalg.norm(g))
     if norm == 0.0:
@@ -131,7 +132,7 @@ def base_rotation(machine: Machine) -> np.ndarray:
     if c > 1.0 - 1e-15:
         return R0
     if c < -1.0 + 1e-15:  # gravity up: half a turn about x
-        return _rx(math.pi) @ R0
+        return np.diag([1.0, -1.0, -1.0]) @ R0
     v = np.cross(u, t)
     K = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
     return (np.eye(3) + K + K @ K / (1.0 + c)) @ R0  # Rodrigues' formula for u -> t

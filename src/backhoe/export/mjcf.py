@@ -45,8 +45,8 @@ _NO_CONTACT = {"contype": "0", "conaffinity": "0"}
 
 
 def _inertial(body_el, mass, com, inertia) -> None:
-    I = inertia
-    full = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
+    J = inertia
+    full = [J[0, 0], J[1, 1], J[2, 2], J[0, 1], J[0, 2], J[1, 2]]
     element(body_el, "inertial", pos=com, mass=mass, fullinertia=full)
 
 
@@ -188,7 +188,7 @@ def to_mjcf(machine: Machine) -> str:
     element(element(root, "keyframe"), "key", name=KEYFRAME, qpos=qpos)
     g = world_gravity(machine)
     comment = (
-        f"MJCF of backhoe machine '{machine.name}', written by `backhoe export --format mjcf`.\n"
+        f"MJCF of backhoe machine '{machine.name}', written by backhoe's export command (format mjcf).\n"
         "Units SI (m, kg, kg m^2, N, rad). World: z up, x forward; gravity "
         f"{np.round(g, 12).tolist()} m/s^2.\n"
         "Hinge coordinates are backhoe's q; ranges are backhoe.joint_limits. Cylinders: spatial "

@@ -42,10 +42,10 @@ def _link(robot, body, box) -> None:
     inertial = element(link, "inertial")
     element(inertial, "origin", xyz=body.com, rpy="0 0 0")
     element(inertial, "mass", value=body.mass)
-    I = body.inertia
+    J = body.inertia
     element(
         inertial, "inertia",
-        ixx=I[0, 0], ixy=I[0, 1], ixz=I[0, 2], iyy=I[1, 1], iyz=I[1, 2], izz=I[2, 2],
+        ixx=J[0, 0], ixy=J[0, 1], ixz=J[0, 2], iyy=J[1, 1], iyz=J[1, 2], izz=J[2, 2],
     )  # fmt: skip
     if box is not None:
         _geometry(link, "visual", box)
@@ -90,7 +90,7 @@ def to_urdf(machine: Machine) -> str:
     element(robot, "link", name=TIP_LINK)
     g = world_gravity(machine)
     comment = (
-        f"URDF of backhoe machine '{machine.name}', written by `backhoe export --format urdf`.\n"
+        f"URDF of backhoe machine '{machine.name}', written by backhoe's export command (format urdf).\n"
         "Units SI (m, kg, kg m^2, rad). World = base_link: z up, x forward; the machine's gravity "
         f"is {np.round(g, 12).tolist()} m/s^2 in it.\n"
         "Joint coordinates are backhoe's q; limits are backhoe.joint_limits (the strokes' range).\n"

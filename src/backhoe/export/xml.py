@@ -24,6 +24,7 @@ def element(parent, tag: str, **attrs) -> ET.Element:
 
 def serialise(root: ET.Element, comment: str) -> str:
     """The document as indented text with an XML declaration and a leading comment."""
-    root.insert(0, ET.Comment(f"\n{comment}\n"))
+    # "--" may not appear inside an XML comment
+    root.insert(0, ET.Comment(f"\n{comment.replace('--', '- -')}\n"))
     ET.indent(root, space="  ")
     return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
