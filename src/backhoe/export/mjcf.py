@@ -42,6 +42,10 @@ FOUR_BAR_MASS_RATIO = 1e-6
 KEYFRAME = "assembled"
 FOUR_BAR_BODIES = ("side_link", "connecting_link")
 _NO_CONTACT = {"contype": "0", "conaffinity": "0"}
+# the stiffest stable soft constraint: time constant 2 steps, impedance 0.9999 (MuJoCo's
+# defaults let the loop open by 1e-2 rad when the front falls freely; these by ~1e-5 rad)
+TIMESTEP = 0.001
+_STIFF = {"solref": f"{2 * TIMESTEP!r} 1", "solimp": "0.9999 0.9999 0.001"}
 
 
 def _inertial(body_el, mass, com, inertia) -> None:
@@ -167,7 +171,7 @@ def to_mjcf(machine: Machine) -> str:
     check_machine_argument(machine, "MJCF export")
     root = element(None, "mujoco", model=machine.name)
     element(root, "compiler", angle="radian", inertiafromgeom="false", balanceinertia="false")
-    element(root, "option", gravity=world_gravity(machine), timestep="0.001",
+    element(root, "option", gravity=world_gravity(machine), timestep=TIMESTEP,
             integrator="implicitfast")  # fmt: skip
     world = element(root, "worldbody")
     base = element(world, "body", name="base_link", quat=quaternion(base_rotation(machine)))
@@ -183,7 +187,7 @@ def to_mjcf(machine: Machine) -> str:
         _add_four_bar(machine, chain, els)
         _add_cylinders(machine, chain, els, root)
         element(element(root, "equality"), "connect", name="four_bar",
-                site1="connecting_link_pin", site2="bucket_link_pin")  # fmt: skip
+                site1="connecting_link_pin", site2="bucket_link_pin", **_STIFF)  # fmt: skip
         qpos += list(_four_bar_angles(machine, q_mid))
     element(element(root, "keyframe"), "key", name=KEYFRAME, qpos=qpos)
     g = world_gravity(machine)
