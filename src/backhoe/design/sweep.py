@@ -55,6 +55,10 @@ __all__ = [
     "load_space",
     "space_from_dict",
     "design_values",
+    "resolve_axis",
+    "grid_values",
+    "sample_axes",
+    "with_values",
     "evaluate_design",
     "run_sweep",
     "pareto_front",
@@ -393,7 +397,7 @@ def space_from_dict(data: dict, *, source: str = "<dict>", base_dir=".") -> Desi
         )  # fmt: skip
     except InputError as err:
         raise InputError(f"{source}: `machine`: {err}") from None
-    axes = tuple(_resolve_axis(key, ax, base, source) for key, ax in spec.axes.items())
+    axes = tuple(resolve_axis(key, ax, base, source) for key, ax in spec.axes.items())
     columns = [a.column for a in axes]
     dup = next((c for c in columns if columns.count(c) > 1), None)
     if dup is not None:
@@ -410,7 +414,9 @@ def _split(key: str) -> list:
     return [int(p) if p.isdigit() else p for p in parts]
 
 
-def _resolve_axis(key: str, spec: AxisSpec, base: dict, source: str) -> Axis:
+def resolve_axis(key: str, spec: AxisSpec, base: dict, source: str) -> Axis:
+    """The axis `key` (a dotted path into the base machine file's table) checked against it:
+    the path exists, ends at a number or string, and the axis's values have its type."""
     path = _split(key) + ([spec.index] if spec.index is not None else [])
     node, done = base, []
     for part in path:
@@ -449,7 +455,8 @@ def _resolve_axis(key: str, spec: AxisSpec, base: dict, source: str) -> Axis:
     return Axis(column, tuple(path), spec, integer)
 
 
-def _grid_values(axis: Axis, source: str) -> list:
+def grid_values(axis: Axis, source: str) -> list:
+    """An axis's grid points: its ``values``, or ``steps`` points from ``min`` to ``max``."""
     s = axis.spec
     if s.values is not None:
         return [int(v) for v in s.values] if axis.integer else list(s.values)
@@ -472,7 +479,7 @@ def _count(space: DesignSpace) -> int:
     if space.sampling.method == "random":
         n = space.sampling.samples
     else:
-        n = math.prod(len(_grid_values(a, space.source)) for a in space.axes)
+        n = math.prod(len(grid_values(a, space.source)) for a in space.axes)
     if n > MAX_DESIGNS:
         raise InputError(
             f"{space.source}: the space has {n} designs; at most {MAX_DESIGNS} are run at once"
@@ -481,12 +488,8 @@ def _count(space: DesignSpace) -> int:
 
 
 def design_values(space: DesignSpace) -> list[dict]:
-    """The designs of a space: for each, the axes' values by column, in the file's units.
-
-    On a grid the first axis varies slowest (:func:`itertools.product` order). Random draws
-    take ``samples`` values per axis in the axes' order from
-    ``numpy.random.default_rng(seed)``: uniform in [min, max) for a range (integers in
-    [min, max] for an integer field), uniform among the ``values`` of a list.
+    """The designs of a space: for each, the axes' values by column, in the file's units
+    (:func:`sample_axes` over the space's axes and sampling).
 
     Parameters
     ----------
@@ -498,16 +501,43 @@ def design_values(space: DesignSpace) -> list[dict]:
     list of dict
         One dict {column: value} per design.
     """
-    cols = [a.column for a in space.axes]
-    if space.sampling.method == "grid":
-        grids = [_grid_values(a, space.source) for a in space.axes]
+    return sample_axes(space.axes, space.sampling, space.source)
+
+
+def sample_axes(axes, sampling: SamplingSpec, source: str) -> list[dict]:
+    """The points of some axes: a grid or seeded random draws (also the study axes of
+    :mod:`backhoe.study`).
+
+    On a grid the first axis varies slowest (:func:`itertools.product` order). Random draws
+    take ``samples`` values per axis in the axes' order from
+    ``numpy.random.default_rng(seed)``: uniform in [min, max) for a range (integers in
+    [min, max] for an integer field), uniform among the ``values`` of a list.
+
+    Parameters
+    ----------
+    axes : sequence of Axis
+        The axes (:func:`resolve_axis`, or an Axis with an empty path for a value that is not
+        in a machine file).
+    sampling : SamplingSpec
+        Grid or random.
+    source : str
+        Named in error messages.
+
+    Returns
+    -------
+    list of dict
+        One dict {column: value} per point.
+    """
+    cols = [a.column for a in axes]
+    if sampling.method == "grid":
+        grids = [grid_values(a, source) for a in axes]
         return [dict(zip(cols, combo, strict=True)) for combo in itertools.product(*grids)]
-    n, rng = space.sampling.samples, np.random.default_rng(space.sampling.seed)
+    n, rng = sampling.samples, np.random.default_rng(sampling.seed)
     drawn = []
-    for a in space.axes:
+    for a in axes:
         s = a.spec
         if s.values is not None:
-            choices = _grid_values(a, space.source)
+            choices = grid_values(a, source)
             drawn.append([choices[i] for i in rng.integers(0, len(choices), n)])
         elif a.integer:
             drawn.append([int(v) for v in rng.integers(int(s.min), int(s.max) + 1, n)])
@@ -519,7 +549,8 @@ def design_values(space: DesignSpace) -> list[dict]:
 # --- evaluation ---------------------------------------------------------------------------
 
 
-def _with_values(base: dict, axes, values: dict) -> dict:
+def with_values(base: dict, axes, values: dict) -> dict:
+    """A deep copy of the machine file's table `base` with the axes' values written in."""
     data = copy.deepcopy(base)
     for a in axes:
         node = data
@@ -549,7 +580,7 @@ def evaluate_design(space: DesignSpace, values: dict, *, index: int = 0) -> dict
         ``message`` (the error, "" on success) and every metric's columns (None on failure).
     """
     row = {"design": index, **values, "success": True, "message": ""}
-    data = _with_values(space.base, space.axes, values)
+    data = with_values(space.base, space.axes, values)
     out: dict = {}
     try:
         with np.errstate(all="ignore"):  # non-finite results are checked below
