@@ -30,6 +30,7 @@ LAYERS = {
     "cycles": 6,
     "control": 7,
     "sim": 8,
+    "study": 8.5,
     "report": 9,
     "cli": 10,
 }
@@ -52,6 +53,7 @@ DEFERRED = {
     "scipy.optimize": "0.4-0.6 s to import; only the ratings' pose search needs it",
     "pyarrow": "optional dependency (extra 'parquet'); only a sweep written to .parquet needs it",
     "pyarrow.parquet": "as pyarrow",
+    "distributed": "optional dependency (extra 'study'); 0.6 s to import; only a study run on Dask needs it",
 }
 
 
