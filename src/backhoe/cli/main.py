@@ -24,6 +24,7 @@ from backhoe.cli import (
     report,
     simulate,
     soil,
+    study,
     sweep,
     working_range,
 )
@@ -43,6 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
         simulate,
         convert,
         sweep,
+        study,
         working_range,
         lift,
         report,
