@@ -16,15 +16,11 @@ def cmd_run(args) -> int:
     r = run_study(study, scheduler=args.scheduler, workers=args.workers, out=args.out,
                   resume=args.resume, progress=True)  # fmt: skip
     ok = "" if r.succeeded is None else f", {r.succeeded} succeeded"
-    rate = f" ({r.rollouts / r.seconds:.1f} rollouts/s)" if r.tasks_run == len_tasks(r) else ""
+    rate = f" ({r.rollouts / r.seconds:.1f} rollouts/s)" if not r.tasks_skipped else ""
     print(f"{r.rollouts} rollouts{ok}; {r.tasks_run} tasks run, {r.tasks_skipped} resumed, in "
           f"{r.seconds:.1f} s{rate}")  # fmt: skip
     print(f"wrote {r.out}")
     return 0
-
-
-def len_tasks(r) -> int:
-    return r.tasks_run + r.tasks_skipped
 
 
 def cmd_summary(args) -> int:

@@ -121,7 +121,7 @@ def _simulate(study: Study, rollouts, *, seed: int):
         machine, cycle, controller=spec.controller, dt=spec.dt, integrator=spec.integrator,
         gains=_gains(study, rollouts, machine.n), model=model,
         noise=float(value(study, first, "noise")), seed=seed, q0=q0,
-        tracking_tolerance=np.radians(spec.tracking_tolerance_deg),
+        tracking_tolerance=np.radians(spec.tracking_tolerance_deg), fast=spec.fast,
         record=record_for(spec.metrics) or "outcomes", **ground,
     )  # fmt: skip
     return result, machine

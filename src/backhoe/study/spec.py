@@ -100,6 +100,7 @@ class StudySpec(StrictModel):
     soil_model: Literal["mckyes", "balovnev", "zelenin", "constant"] | None = None
     dt: PositiveFloat = 1e-3
     integrator: Literal["rk4", "semi-implicit-euler"] = "rk4"
+    fast: bool | None = None
     gains: GainsSpec | None = None
     payload_error: Finite = 0.0
     noise: Annotated[float, Field(ge=0, allow_inf_nan=False)] = 0.0
