@@ -8,13 +8,14 @@ import importlib.util
 import math
 import os
 import signal
+import sys
 
 import numpy as np
 import pytest
 
 import backhoe
 from backhoe.cli.main import main
-from backhoe.errors import InputError
+from backhoe.errors import BackhoeError, InputError
 from backhoe.soil import load_soil
 from backhoe.study import (
     main_effects,
@@ -244,6 +245,24 @@ def test_design_axis_pressure_goes_as_one_over_bore_squared(tmp_path):
     assert ratio == pytest.approx((0.1 / 0.08) ** 2, rel=1e-9)
     noisy = [r for r in rows if r["noise"] > 0]
     assert all(r["tracking_error"] > clean[0.08]["tracking_error"] for r in noisy)
+
+
+def test_a_design_that_does_not_assemble_is_a_failed_row(tmp_path):
+    """A boom cylinder retracted longer than extended (mini-backhoe's length_max is 1.134 m)
+    fails to load: its row says why, with success false and no metrics."""
+    d = {"machine": "mini-backhoe", "cycle": "work-cycle", "metrics": ["success", "energy"],
+         "axes": {"design.hydraulics.boom.length_min": {"values": [1.2]}}}  # fmt: skip
+    run_study(study_from_dict(d), scheduler="serial", out=tmp_path / "f.parquet", progress=False)
+    (row,) = pq.read_table(tmp_path / "f.parquet").to_pylist()
+    assert row["success"] is False and "length" in row["message"]
+    assert row.get("energy") is None
+
+
+def test_without_the_extra_running_on_dask_names_it(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed
+    study = study_from_dict(dict(GAINS_SOILS, axes={"soil": {"values": ["loam"]}}))
+    with pytest.raises(BackhoeError, match=r"pip install 'backhoe\[study\]'"):
+        run_study(study, out=tmp_path / "x.parquet", progress=False)
 
 
 def _write_results(path, columns, axes):

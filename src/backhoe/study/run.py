@@ -272,7 +272,7 @@ def _execute(study: Study, tasks: list, scheduler, workers):
         client = Client(cluster)
     elif isinstance(scheduler, str):
         try:
-            client = Client(scheduler, timeout="30s")
+            client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError, ValueError) as err:
             raise InputError(f"`scheduler` {scheduler!r}: cannot connect ({err})") from None
     elif isinstance(scheduler, Client):
