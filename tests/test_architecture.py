@@ -31,6 +31,7 @@ LAYERS = {
     "control": 7,
     "sim": 8,
     "study": 8.5,
+    "env": 8.5,
     "report": 9,
     "cli": 10,
 }
