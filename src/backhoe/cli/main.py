@@ -25,6 +25,7 @@ from backhoe.cli import (
     report,
     simulate,
     soil,
+    study,
     sweep,
     working_range,
 )
@@ -44,6 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
         simulate,
         convert,
         sweep,
+        study,
         working_range,
         lift,
         report,
