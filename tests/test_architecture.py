@@ -2,9 +2,10 @@
 name crosses a package, and imports sit at module level unless a measured reason is listed.
 
 Layers, bottom to top (docs/architecture.md):
-``errors -> model -> batching -> kinematics -> dynamics -> hydraulics, soil -> machines -> design
--> cycles -> control -> sim -> report -> cli``. A module may import from its own package and from lower
-layers only; ``hydraulics`` and ``soil`` sit side by side and do not import each other.
+``errors -> model -> batching -> kinematics -> dynamics -> hydraulics, soil -> machines -> export
+-> design -> cycles -> control -> sim -> study, env -> report -> cli``. A module may import from its
+own package and from lower layers only; packages that share a layer (``hydraulics`` and ``soil``,
+``study`` and ``env``) do not import each other.
 """
 
 from __future__ import annotations
