@@ -2,9 +2,10 @@
 name crosses a package, and imports sit at module level unless a measured reason is listed.
 
 Layers, bottom to top (docs/architecture.md):
-``errors -> model -> batching -> kinematics -> dynamics -> hydraulics, soil -> machines -> design
--> cycles -> control -> sim -> report -> cli``. A module may import from its own package and from lower
-layers only; ``hydraulics`` and ``soil`` sit side by side and do not import each other.
+``errors -> model -> batching -> kinematics -> dynamics -> hydraulics, soil -> machines -> export
+-> design -> cycles -> control -> sim -> study, env -> report -> cli``. A module may import from its
+own package and from lower layers only; packages that share a layer (``hydraulics`` and ``soil``,
+``study`` and ``env``) do not import each other.
 """
 
 from __future__ import annotations
@@ -26,10 +27,12 @@ LAYERS = {
     "hydraulics": 4,
     "soil": 4,
     "machines": 5,
+    "export": 5.2,
     "design": 5.5,
     "cycles": 6,
     "control": 7,
     "sim": 8,
+    "study": 8.5,
     "env": 8.5,
     "report": 9,
     "cli": 10,
@@ -53,6 +56,7 @@ DEFERRED = {
     "scipy.optimize": "0.4-0.6 s to import; only the ratings' pose search needs it",
     "pyarrow": "optional dependency (extra 'parquet'); only a sweep written to .parquet needs it",
     "pyarrow.parquet": "as pyarrow",
+    "distributed": "optional dependency (extra 'study'); 0.6 s to import; only a study run on Dask needs it",
 }
 
 

@@ -19,11 +19,13 @@ from backhoe.cli import (
     convert,
     cycles,
     dynamics,
+    export,
     hydraulics,
     lift,
     report,
     simulate,
     soil,
+    study,
     sweep,
     working_range,
 )
@@ -43,9 +45,11 @@ def build_parser() -> argparse.ArgumentParser:
         simulate,
         convert,
         sweep,
+        study,
         working_range,
         lift,
         report,
+        export,
     ):
         group.add_parsers(sub)
     return p
