@@ -23,6 +23,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from helpers import preset_data
+from reference_models import random_machine
 
 import backhoe
 import backhoe.sim.setup
@@ -505,6 +506,49 @@ def test_traced_closed_forms_equal_the_dynamics(name, request):
         np.testing.assert_allclose(bias, bias_ref, rtol=0, atol=1e-12 * np.abs(bias_ref).max())
         grav = np.array(ns["grav"](*cs, *m.gravity))
         np.testing.assert_allclose(grav, g_ref, rtol=0, atol=1e-12 * np.abs(g_ref).max())
+
+
+def _with_bucket(m, rng):
+    """A random 4-DOF machine (reference_models) with the 4-DOF preset's bucket, its payload's
+    centre of mass moved to a random point of the last link's plane [m]."""
+    bucket = backhoe.load_machine("mini-backhoe-swing").bucket
+    com = rng.uniform(-0.5, 0.5, 2)
+    return dataclasses.replace(m, bucket=dataclasses.replace(bucket, payload_com=com))
+
+
+@pytest.mark.parametrize("which", ["swing", "random"])
+def test_point_mass_closed_forms_equal_the_traced_ones(which, swing):
+    """The unit payload's closed forms from the point's Jacobian (tracing.point_mass_lines, M =
+    J^T J, C qd + G = J^T (Jdot qd - g), used beyond 3 joints), run as plain Python, equal the
+    traced recursion's (closed_form_lines) and backhoe.mass_matrix / inverse_dynamics at qdd =
+    0 of payload_unit(machine) to 1e-12 of their largest entry, at random states (with
+    gravity along a random direction too); both leave the same exact zeros in M (the solve
+    skips them), and a machine with mass off the last link is refused."""
+    rng = np.random.default_rng(20261218)
+    m = swing if which == "swing" else _with_bucket(random_machine(rng, 4), rng)
+    unit = backhoe.sim.plant.payload_unit(m)
+    point = tracing.point_mass_lines(unit, "point")
+    traced = tracing.closed_form_lines(unit, "traced", "dynamics")
+    ns = {}
+    exec("\n".join(point + traced), ns)  # noqa: S102 - the library's own generated source
+    n = m.n
+    assert codegen._zeros_of("\n".join(point), n) == codegen._zeros_of("\n".join(traced), n)
+    for k in range(8):
+        q, qd = rng.uniform(-np.pi, np.pi, n), rng.normal(size=n) * 2.0
+        g = m.gravity if k % 2 == 0 else rng.normal(size=3) * 5.0
+        th = q + unit.theta_offset
+        cs = [x for j in range(n) for x in (math.cos(th[j]), math.sin(th[j]))]
+        got = np.array(ns["point"](*cs, *qd, *g))
+        want = np.array(ns["traced"](*cs, *qd, *g))
+        M, bias = got[: n * n].reshape(n, n), got[n * n :]
+        um = dataclasses.replace(unit, gravity=np.asarray(g, dtype=float))
+        M_ref = backhoe.mass_matrix(um, q, fast=False)
+        bias_ref = backhoe.inverse_dynamics(um, q, qd, np.zeros(n), fast=False)
+        for x, ref in ((M, want[: n * n].reshape(n, n)), (M, M_ref), (bias, want[n * n :]),
+                       (bias, bias_ref)):  # fmt: skip
+            np.testing.assert_allclose(x, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+    with pytest.raises(ValueError, match="mass only on its last link"):
+        tracing.point_mass_lines(m, "plant")
 
 
 @pytest.mark.parametrize("model", ["mckyes", "balovnev", "zelenin", "constant"])

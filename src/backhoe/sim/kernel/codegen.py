@@ -107,14 +107,16 @@ TRACED = {3: False}
 
 
 def _closed_forms(
-    machine, dynamics: str, gravity: str | None, traced: bool | None = None
+    machine, dynamics: str, gravity: str | None, traced: bool | None = None, point: bool = False
 ) -> list[str]:
     """Sources of ``dynamics(q0.., d0.., gx, gy, gz)`` -> the tuple (M row-major, C qd + G) and,
     if named, ``gravity(q0.., gx, gy, gz)`` -> the tuple G, for this machine's numbers [SI,
     rad], each decorated ``@_jit``; and of ``{name}_cs`` taking the cosines and sines of the DH
     angles (offsets added), ``c0, s0, c1, s1, ..``, in place of q0.. (the loop computes them
     once per stage and shares them with the moment arms). `traced` (default: TRACED by n,
-    else True) picks the traced recursion over SymPy's closed forms."""
+    else True) picks the traced recursion over SymPy's closed forms; `point`, for a point mass
+    on the last link (the unit payload, no `gravity`), J^T J and J^T (Jdot qd - g) from the
+    point's Jacobian (tracing.point_mass_lines)."""
     n = machine.n
     traced = TRACED.get(n, True) if traced is None else traced
     qs = ", ".join(f"q{i}" for i in range(n))
@@ -129,7 +131,7 @@ def _closed_forms(
                    f"    return {name}_cs({', '.join(trig)}{rates}, gx, gy, gz)")  # fmt: skip
         return ["@_jit\n" + body, "@_jit\n" + wrapper]
 
-    sources = _traced_sources if traced else _sympy_sources
+    sources = _point_sources if point else _traced_sources if traced else _sympy_sources
     out = []
     for name, rates, body in sources(machine, dynamics, gravity, ds):
         out += wrap(name, rates, body)
@@ -142,6 +144,26 @@ def _traced_sources(machine, dynamics, gravity, ds):
     if gravity is not None:
         out.append((gravity, "", tracing.closed_form_lines(machine, f"{gravity}_cs", "gravity")))
     return [(name, rates, "\n".join(lines)) for name, rates, lines in out]
+
+
+def _point_sources(machine, dynamics, gravity, ds):
+    """(name, rates, source of name_cs) of a point mass's dynamics from its Jacobian."""
+    if gravity is not None:
+        raise ValueError("the point-mass closed forms have no gravity-only function")
+    lines = tracing.point_mass_lines(machine, f"{dynamics}_cs")
+    return [(dynamics, f", {ds}", "\n".join(lines))]
+
+
+#: the unit payload's closed forms per number of joints: from the point's Jacobian (True) or
+#: as the plant's (False). benchmarks/bench_closed_forms.py, unit payload of
+#: mini-backhoe-swing in a compiled loop: see benchmarks/SIMULATE.md (2026-12-17, pointmass).
+#: 3 joints keep SymPy's forms, so the 3-DOF soil runs stay bit for bit as they were
+POINT_UNIT = {3: False}
+
+
+def _unit_forms(unit) -> list[str]:
+    """The unit payload's closed forms dyn_unit / dyn_unit_cs (see POINT_UNIT)."""
+    return _closed_forms(unit, "dyn_unit", None, point=POINT_UNIT.get(unit.n, True))
 
 
 def _sympy_sources(machine, dynamics, gravity, ds):
@@ -536,7 +558,7 @@ def _module_source(plant, model, unit, on_disk: bool) -> str:
         parts += _closed_forms(plant, "dyn_plant", None)
         parts += _closed_forms(model, "dyn_model", "grav_model")
     if unit is not None:
-        parts += _closed_forms(unit, "dyn_unit", None)
+        parts += _unit_forms(unit)
     same_offsets = [np.array_equal(m.theta_offset, plant.theta_offset) for m in (model, unit)
                     if m is not None]  # fmt: skip
     model_cs = model is None or same_offsets[0]
