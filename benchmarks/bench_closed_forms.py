@@ -1,7 +1,9 @@
 """Cost of the simulation kernel's closed forms (M row-major and C qd + G of one state, from
 the cosines and sines of the DH angles) in a compiled loop, for the two sources
 :func:`backhoe.sim.kernel.codegen._closed_forms` can emit: the traced Newton-Euler recursion
-(:func:`backhoe.dynamics.tracing.closed_form_lines`) and SymPy's Lagrange-Euler expressions.
+(:func:`backhoe.dynamics.tracing.closed_form_lines`) and SymPy's Lagrange-Euler expressions, and
+for the soil runs' unit payload (a 1 kg point mass in the bucket, sim.plant.payload_unit) also
+the point mass's J^T J forms (:func:`backhoe.dynamics.tracing.point_mass_lines`).
 Throughput: independent states; latency: each state's angles depend on the last result (as
 the RK4 stages do). Best of --repeat; the load average is printed. Run by hand, asserts nothing.
 
@@ -19,6 +21,7 @@ from numba import njit
 
 import backhoe
 from backhoe.sim.kernel import codegen
+from backhoe.sim.plant import payload_unit
 
 _LOOPS = """
 @_jit
@@ -41,9 +44,9 @@ def chain(C, S, D, g):
 """
 
 
-def module(machine, traced: bool):
+def module(machine, traced: bool, point: bool = False):
     n = machine.n
-    src = codegen._closed_forms(machine, "dyn", None, traced=traced)
+    src = codegen._closed_forms(machine, "dyn", None, traced=traced, point=point)
     cs = ", ".join(f"C[r, {j}], S[r, {j}]" for j in range(n))
     cse = ", ".join(f"C[r, {j}] + e, S[r, {j}]" for j in range(n))
     ds = ", ".join(f"D[r, {j}]" for j in range(n))
@@ -64,28 +67,32 @@ def main() -> None:
     print("| machine | n | source | throughput [ns/state] | latency [ns/state] | compile [s] |")
     print("|---|---:|---|---:|---:|---:|")
     rng = np.random.default_rng(0)
+    labels = {"traced": "traced Newton-Euler", "sympy": "SymPy Lagrange-Euler",
+              "point": "point mass J^T J"}  # fmt: skip
+    rows = []
     for name in ("mini-backhoe", "mini-backhoe-swing"):
         m = backhoe.load_machine(name)
+        rows += [(name, m, src) for src in ("traced", "sympy")]
+        unit = payload_unit(m)  # the soil runs' payload: a 1 kg point mass in the bucket
+        rows += [(f"{name} unit payload", unit, src) for src in ("traced", "sympy", "point")]
+    for name, m, source in rows:
         th = rng.uniform(-np.pi, np.pi, (args.states, m.n))
         C, S, D = np.cos(th), np.sin(th), rng.normal(size=th.shape)
-        for traced in (True, False):
-            t0 = time.perf_counter()
-            ns = module(m, traced)
-            ns["through"](C[:2], S[:2], D[:2], m.gravity)
-            ns["chain"](C[:2], S[:2], D[:2], m.gravity)
-            comp = time.perf_counter() - t0
-            best = {}
-            for loop in ("through", "chain"):
-                f = ns[loop]
-                ts = []
-                for _ in range(args.repeat):
-                    t0 = time.perf_counter()
-                    f(C, S, D, m.gravity)
-                    ts.append(time.perf_counter() - t0)
-                best[loop] = min(ts) / args.states * 1e9
-            label = "traced Newton-Euler" if traced else "SymPy Lagrange-Euler"
-            print(f"| {name} | {m.n} | {label} | {best['through']:.0f} | {best['chain']:.0f} "
-                  f"| {comp:.1f} |")  # fmt: skip
+        t0 = time.perf_counter()
+        ns = module(m, source == "traced", source == "point")
+        ns["through"](C[:2], S[:2], D[:2], m.gravity)
+        ns["chain"](C[:2], S[:2], D[:2], m.gravity)
+        comp = time.perf_counter() - t0
+        best = {}
+        for loop in ("through", "chain"):
+            ts = []
+            for _ in range(args.repeat):
+                t0 = time.perf_counter()
+                ns[loop](C, S, D, m.gravity)
+                ts.append(time.perf_counter() - t0)
+            best[loop] = min(ts) / args.states * 1e9
+        print(f"| {name} | {m.n} | {labels[source]} | {best['through']:.0f} | {best['chain']:.0f} "
+              f"| {comp:.1f} |")  # fmt: skip
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 

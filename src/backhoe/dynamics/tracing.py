@@ -246,7 +246,6 @@ def closed_form_lines(machine, name: str, kind: str) -> list[str]:
     return [sig, *(f"    {x}" for x in head + tape.lines), f"    return ({ret},)"]
 
 
-
 def point_mass_lines(machine, name: str) -> list[str]:
     """closed_form_lines(machine, name, "dynamics") for a machine whose only mass is a point on
     its last link (no inertia anywhere: backhoe.sim.plant.payload_unit), from the point's
