@@ -29,10 +29,12 @@ import backhoe
 import backhoe.sim.setup
 from backhoe.dynamics import cache, lagrange, symbolic, tracing
 from backhoe.hydraulics.api import cylinder_jacobian
+from backhoe.kinematics.chain import frames
 from backhoe.sim import result as result_module
 from backhoe.sim.kernel import arms, codegen  # numba itself is imported there, optionally
 from backhoe.sim.kernel import soil as kernel_soil
 from backhoe.sim.recording import Recording
+from backhoe.sim.reference import plane_axes
 
 SRC = str(Path(backhoe.__file__).parents[1])
 
@@ -549,6 +551,19 @@ def test_point_mass_closed_forms_equal_the_traced_ones(which, swing):
             np.testing.assert_allclose(x, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
     with pytest.raises(ValueError, match="mass only on its last link"):
         tracing.point_mass_lines(m, "plant")
+
+
+def test_plane_axes_of_a_swing_machine_are_the_frames_rotation(swing):
+    """The digging plane's axes the 4-DOF kernel's recording turns the tip force into the base
+    frame with (sim.reference.plane_axes, the swing's rotation formed entry by entry) equal the
+    first two columns of frame {1}'s rotation from kinematics.chain.frames bit for bit, for the
+    preset and a random 4-DOF machine (theta offset, alpha = 90 deg), angles beyond 2 pi too."""
+    rng = np.random.default_rng(20261218)
+    for m in (swing, random_machine(rng, 4)):
+        q = rng.uniform(-7.0, 7.0, (200, m.n))
+        got = plane_axes(m, q)
+        want = frames(m, q)[:, 1, :3, :2]
+        assert got.shape == want.shape and np.array_equal(got, want)
 
 
 @pytest.mark.parametrize("model", ["mckyes", "balovnev", "zelenin", "constant"])

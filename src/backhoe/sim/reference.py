@@ -154,6 +154,15 @@ def plane_axes(machine, q) -> np.ndarray:
     """(N, 3, 2): the digging plane's x and y axes in the base frame (frame {k}, k = n - 3, is
     the base for 3 joints and turns with the swing for 4)."""
     k = machine.n - 3
+    if k == 1:  # a swing joint: Rz(theta) Rx(alpha)'s first two columns as dh_transform forms
+        # them (its full transform and the product with the identity took 7 ms on a 20 s record)
+        th = q[:, 0] + machine.theta_offset[0]
+        ct, st = np.cos(th), np.sin(th)
+        ca, sa = np.cos(machine.alpha[0]), np.sin(machine.alpha[0])
+        R = np.empty((q.shape[0], 3, 2))
+        R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1] = ct, -st * ca, st, ct * ca
+        R[:, 2, 0], R[:, 2, 1] = 0.0, sa
+        return R
     R = np.broadcast_to(np.eye(3), (q.shape[0], 3, 3))
     for j in range(k):
         T = dh_transform(
