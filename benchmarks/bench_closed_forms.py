@@ -3,7 +3,7 @@ the cosines and sines of the DH angles) in a compiled loop, for the two sources
 :func:`backhoe.sim.kernel.codegen._closed_forms` can emit: the traced Newton-Euler recursion
 (:func:`backhoe.dynamics.tracing.closed_form_lines`) and SymPy's Lagrange-Euler expressions, and
 for the soil runs' unit payload (a 1 kg point mass in the bucket, sim.plant.payload_unit) also
-the point mass's J^T J forms (:func:`backhoe.dynamics.tracing.point_mass_lines`).
+the point mass's J^T J forms (:func:`backhoe.dynamics.point_mass.point_mass_lines`).
 Throughput: independent states; latency: each state's angles depend on the last result (as
 the RK4 stages do). Best of --repeat; the load average is printed. Run by hand, asserts nothing.
 

@@ -28,6 +28,7 @@ from reference_models import random_machine
 import backhoe
 import backhoe.sim.setup
 from backhoe.dynamics import cache, lagrange, symbolic, tracing
+from backhoe.dynamics.point_mass import point_mass_lines
 from backhoe.hydraulics.api import cylinder_jacobian
 from backhoe.kinematics.chain import frames
 from backhoe.sim import result as result_module
@@ -520,7 +521,7 @@ def _with_bucket(m, rng):
 
 @pytest.mark.parametrize("which", ["swing", "random"])
 def test_point_mass_closed_forms_equal_the_traced_ones(which, swing):
-    """The unit payload's closed forms from the point's Jacobian (tracing.point_mass_lines, M =
+    """The unit payload's closed forms from the point's Jacobian (dynamics.point_mass, M =
     J^T J, C qd + G = J^T (Jdot qd - g), used beyond 3 joints), run as plain Python, equal the
     traced recursion's (closed_form_lines) and backhoe.mass_matrix / inverse_dynamics at qdd =
     0 of payload_unit(machine) to 1e-12 of their largest entry, at random states (with
@@ -529,7 +530,7 @@ def test_point_mass_closed_forms_equal_the_traced_ones(which, swing):
     rng = np.random.default_rng(20261218)
     m = swing if which == "swing" else _with_bucket(random_machine(rng, 4), rng)
     unit = backhoe.sim.plant.payload_unit(m)
-    point = tracing.point_mass_lines(unit, "point")
+    point = point_mass_lines(unit, "point")
     traced = tracing.closed_form_lines(unit, "traced", "dynamics")
     ns = {}
     exec("\n".join(point + traced), ns)  # noqa: S102 - the library's own generated source
@@ -550,7 +551,7 @@ def test_point_mass_closed_forms_equal_the_traced_ones(which, swing):
                        (bias, bias_ref)):  # fmt: skip
             np.testing.assert_allclose(x, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
     with pytest.raises(ValueError, match="mass only on its last link"):
-        tracing.point_mass_lines(m, "plant")
+        point_mass_lines(m, "plant")
 
 
 def test_plane_axes_of_a_swing_machine_are_the_frames_rotation(swing):

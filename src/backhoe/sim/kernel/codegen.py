@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from backhoe.dynamics import cache, lagrange, newton_euler, tracing
+from backhoe.dynamics import cache, lagrange, newton_euler, point_mass, tracing
 from backhoe.model import constants
 from backhoe.sim.kernel import arms, hydraulic
 from backhoe.sim.kernel import soil as kernel_soil
@@ -80,6 +80,7 @@ _DEPENDS = (
         _HERE / "hydraulic.py",
         lagrange.__file__,
         tracing.__file__,
+        point_mass.__file__,
         newton_euler.__file__,
         soil_models.__file__,
         soil_interaction.__file__,
@@ -116,7 +117,7 @@ def _closed_forms(
     once per stage and shares them with the moment arms). `traced` (default: TRACED by n,
     else True) picks the traced recursion over SymPy's closed forms; `point`, for a point mass
     on the last link (the unit payload, no `gravity`), J^T J and J^T (Jdot qd - g) from the
-    point's Jacobian (tracing.point_mass_lines)."""
+    point's Jacobian (dynamics.point_mass)."""
     n = machine.n
     traced = TRACED.get(n, True) if traced is None else traced
     qs = ", ".join(f"q{i}" for i in range(n))
@@ -150,7 +151,7 @@ def _point_sources(machine, dynamics, gravity, ds):
     """(name, rates, source of name_cs) of a point mass's dynamics from its Jacobian."""
     if gravity is not None:
         raise ValueError("the point-mass closed forms have no gravity-only function")
-    lines = tracing.point_mass_lines(machine, f"{dynamics}_cs")
+    lines = point_mass.point_mass_lines(machine, f"{dynamics}_cs")
     return [(dynamics, f", {ds}", "\n".join(lines))]
 
 
