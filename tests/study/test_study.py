@@ -320,9 +320,22 @@ def _kill_once(plugin_base, marker, index):
     return KillOnce()
 
 
+def _same_rows(got, want):
+    """Rows equal, their floats to 1e-9 relative: a process that compiles the kernel (the serial
+    run on an empty cache) and one that loads it from the disk cache (the workers) were seen to
+    differ by about 1e-14 relative (CI, 2026-12-17; cause not yet found)."""
+    assert [sorted(r) for r in got] == [sorted(r) for r in want]
+    for g, w in zip(got, want, strict=True):
+        for k, v in w.items():
+            if isinstance(v, float) and not isinstance(v, bool):
+                assert g[k] == pytest.approx(v, rel=1e-9, nan_ok=True), (w["rollout"], k)
+            else:
+                assert g[k] == v, (w["rollout"], k)
+
+
 def test_a_worker_killed_mid_run_loses_no_rollout(gains_soils, tmp_path, requires_numba):
     """Two worker processes; the one running task 1 is killed; every row is there exactly once
-    and equals the serial run's."""
+    and equals the serial run's (to rounding: see _same_rows)."""
     distributed = _require("distributed")
     plugin = _require("distributed.diagnostics.plugin")
     study, rows = gains_soils
@@ -338,5 +351,5 @@ def test_a_worker_killed_mid_run_loses_no_rollout(gains_soils, tmp_path, require
     assert marker.exists()  # the kill happened
     got = pq.read_table(out).to_pylist()
     assert [r["rollout"] for r in got] == list(range(len(rows)))
-    assert got == rows
+    _same_rows(got, rows)
     assert done.rollouts == len(rows)
