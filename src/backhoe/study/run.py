@@ -281,8 +281,9 @@ def _execute(study: Study, tasks: list, scheduler, workers):
         raise InputError(f"`scheduler` must be None, an address, a distributed.Client or "
                          f"{SERIAL!r}; got {short_repr(scheduler)}")  # fmt: skip
     try:
-        study_f = client.scatter(study, broadcast=True)
-        futures = {client.submit(run_task, study_f, t, key=f"study-{study.key[:12]}-{t.index}",
+        # the study goes by value in every task (it is small): a scattered copy dies with the
+        # worker holding it, and the tasks that need it are then cancelled, not retried
+        futures = {client.submit(run_task, study, t, key=f"study-{study.key[:12]}-{t.index}",
                                  pure=False): t for t in tasks}  # fmt: skip
         for fut in as_completed(futures):
             yield futures[fut], fut.result()
