@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from backhoe.env.fast import KernelSteps, numba_available
+from backhoe.env.outcome import step_outcome
 from backhoe.env.spool import SpoolTask
 from backhoe.errors import InputError
 from backhoe.hydraulics.api import joint_limits
@@ -246,7 +247,7 @@ class Task:
         s["q"][rows], s["qd"][rows], s["payload"][rows] = q, qd, payload
         s["mob"][rows], s["dumped"][rows], s["i"][rows], s["cmd"][rows] = mob, dumped, i1, cmd
         obs, ok = self.observe(rows, cmd)
-        return self._outcome(obs, ok, payload, start, energy, relief, stops, blown, i1)
+        return step_outcome(self, obs, ok, payload, start, energy, relief, stops, blown, i1)
 
     def _step_kernel(self, rows, action):
         """Task.step on the compiled kernel (backhoe.env.fast)."""
@@ -273,23 +274,7 @@ class Task:
         obs = np.concatenate([q, qd, F[:, k], self.kernel.tip_force(q, FS[:, k]),
                               payload[:, None]], axis=1)  # fmt: skip
         obs, ok = self._box(obs, ~blown & np.all(np.abs(q) < BLOW_UP, axis=1))
-        return self._outcome(obs, ok, payload, start, energy, relief, stops, blown, I0 + k)
-
-    def _outcome(self, obs, ok, payload, start, energy, relief, stops, blown, i1):
-        """(observation, reward, terminated, truncated, info) of a control step ending at the
-        sample(s) i1 from its observation, whether it is in bounds `ok`, the payload [m^3] at
-        its start and end, energy [J], relief and end-stop samples and `blown` (each (b,))."""
-        run = self.run
-        gained = self.density * (payload - start)  # kg
-        reward = (gained / (energy + self.energy_floor) * 1e3 - self.relief_penalty * relief
-                  - self.stop_penalty * stops)  # fmt: skip
-        terminated = blown | ~ok
-        if self.terminate_full and self.capacity > 0:
-            terminated |= payload >= self.capacity
-        truncated = ~terminated & (i1 >= self.steps * self.sub)
-        info = dict(energy=energy, payload_gained=gained, relief_samples=relief,
-                    stop_samples=stops, t=np.broadcast_to(run.t_grid[i1], blown.shape).copy())  # fmt: skip
-        return obs, np.where(np.isfinite(reward), reward, -1e3), terminated, truncated, info
+        return step_outcome(self, obs, ok, payload, start, energy, relief, stops, blown, I0 + k)
 
     def observe(self, rows, cmd=None):
         """(observation (b, 2n + 7), within its bounds (b,)) of the episodes `rows`: q, qd, the

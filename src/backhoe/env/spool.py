@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from backhoe.env.outcome import step_outcome
 from backhoe.errors import InputError
 from backhoe.hydraulics.api import joint_limits
 from backhoe.machines import load_machine
@@ -162,13 +163,4 @@ class SpoolTask:
         self.state["i"][rows] = i1
         obs, ok = self.observe(rows)
         payload = np.array([self.state["ws"][j].y[hk.IPAY] for j in rows])
-        gained = self.density * (payload - start)  # kg
-        reward = (gained / (energy + self.energy_floor) * 1e3 - self.relief_penalty * relief
-                  - self.stop_penalty * stops)  # fmt: skip
-        terminated = blown | ~ok
-        if self.terminate_full and self.capacity > 0:
-            terminated |= payload >= self.capacity
-        truncated = ~terminated & (i1 >= self.steps * self.sub)
-        info = dict(energy=energy, payload_gained=gained, relief_samples=relief,
-                    stop_samples=stops, t=np.full(b, T[i1]))  # fmt: skip
-        return obs, np.where(np.isfinite(reward), reward, -1e3), terminated, truncated, info
+        return step_outcome(self, obs, ok, payload, start, energy, relief, stops, blown, i1)
