@@ -90,19 +90,7 @@ def recorded_hydraulic(record) -> dict:
     """simulate's `record` for a hydraulic run ("all", "outcomes" or a list of names from
     RECORDABLE and HYDRAULIC_RECORDABLE) as {name: kept}."""
     names = setup.RECORDABLE + HYDRAULIC_RECORDABLE
-    what = f'`record` must be "all", "outcomes" or a list of names from {names}'
-    if isinstance(record, str):
-        if record not in ("all", "outcomes"):
-            raise InputError(f"{what}; got {record!r}")
-        return {name: record == "all" for name in names}
-    try:
-        listed = list(record)
-    except TypeError:
-        raise InputError(f"{what}; got {record!r}") from None
-    unknown = [x for x in listed if x not in names]
-    if unknown:
-        raise InputError(f"`record` names {unknown}, which are not among {names}")
-    return {name: name in listed for name in names}
+    return dict(zip(names, setup.recorded(record, names=names), strict=True))
 
 
 def work() -> Work:

@@ -51,23 +51,24 @@ TRACKING_TOLERANCE = math.radians(1.0)  # rad: default bound on max |q_ref - q|
 #: the time series simulate(record=...) can keep (SimulationResult's field names)
 RECORDABLE = ("q", "qd", "qdd", "tau", "tau_command", "cylinder_force", "soil_force",
               "payload_volume")  # fmt: skip
-_RECORD_HELP = f'`record` must be "all", "outcomes" or a list of names from {RECORDABLE}'
 
 
-def recorded(record) -> tuple:
-    """simulate's `record` ("all", "outcomes" or names from RECORDABLE) as one bool per name."""
+def recorded(record, *, names=RECORDABLE) -> tuple:
+    """simulate's `record` ("all", "outcomes" or a list from `names`, RECORDABLE by default) as
+    one bool per name of `names`."""
+    what = f'`record` must be "all", "outcomes" or a list of names from {names}'
     if isinstance(record, str):
         if record not in ("all", "outcomes"):
-            raise InputError(f"{_RECORD_HELP}; got {record!r}")
-        return (record == "all",) * len(RECORDABLE)
+            raise InputError(f"{what}; got {record!r}")
+        return (record == "all",) * len(names)
     try:
-        names = list(record)
+        listed = list(record)
     except TypeError:
-        raise InputError(f"{_RECORD_HELP}; got {record!r}") from None
-    unknown = [x for x in names if x not in RECORDABLE]
+        raise InputError(f"{what}; got {record!r}") from None
+    unknown = [x for x in listed if x not in names]
     if unknown:
-        raise InputError(f"`record` names {unknown}, which are not among {RECORDABLE}")
-    return tuple(x in names for x in RECORDABLE)
+        raise InputError(f"`record` names {unknown}, which are not among {names}")
+    return tuple(x in listed for x in names)
 
 
 def real(name, value, *, low=None, strict=True, integer=False):
