@@ -3,7 +3,7 @@ name crosses a package, and imports sit at module level unless a measured reason
 
 Layers, bottom to top (docs/architecture.md):
 ``errors -> model -> batching -> kinematics -> dynamics -> hydraulics, soil -> machines -> export
--> design -> cycles -> control -> sim -> study, env -> report -> cli``. A module may import from its
+-> design -> cycles -> identify -> control -> sim -> study, env -> report -> cli``. A module may import from its
 own package and from lower layers only; packages that share a layer (``hydraulics`` and ``soil``,
 ``study`` and ``env``) do not import each other.
 """
@@ -30,6 +30,7 @@ LAYERS = {
     "export": 5.2,
     "design": 5.5,
     "cycles": 6,
+    "identify": 6.5,
     "control": 7,
     "sim": 8,
     "study": 8.5,
@@ -56,6 +57,7 @@ DEFERRED = {
     "scipy.optimize": "0.4-0.6 s to import; only the ratings' pose search needs it",
     "pyarrow": "optional dependency (extra 'parquet'); only a sweep written to .parquet needs it",
     "pyarrow.parquet": "as pyarrow",
+    "cvxpy": "optional dependency (extra 'identify'); 1-2 s to import; only the physically consistent fit needs it",
     "distributed": "optional dependency (extra 'study'); 0.6 s to import; only a study run on Dask needs it",
 }
 
