@@ -3,7 +3,8 @@ the cosines and sines of the DH angles) in a compiled loop, for the two sources
 :func:`backhoe.sim.kernel.codegen._closed_forms` can emit: the traced Newton-Euler recursion
 (:func:`backhoe.dynamics.tracing.closed_form_lines`) and SymPy's Lagrange-Euler expressions, and
 for the soil runs' unit payload (a 1 kg point mass in the bucket, sim.plant.payload_unit) also
-the point mass's J^T J forms (:func:`backhoe.dynamics.point_mass.point_mass_lines`).
+the point mass's J^T J forms (:func:`backhoe.dynamics.point_mass.point_mass_lines`); beyond 3
+joints also the sub-chain's forms with the swing's terms (:mod:`backhoe.dynamics.swing`).
 Throughput: independent states; latency: each state's angles depend on the last result (as
 the RK4 stages do). Best of --repeat; the load average is printed. Run by hand, asserts nothing.
 
@@ -44,9 +45,10 @@ def chain(C, S, D, g):
 """
 
 
-def module(machine, traced: bool, point: bool = False):
+def module(machine, traced: bool, point: bool = False, decoupled: bool = False):
     n = machine.n
-    src = codegen._closed_forms(machine, "dyn", None, traced=traced, point=point)
+    src = codegen._closed_forms(machine, "dyn", None, traced=traced, point=point,
+                                decoupled=decoupled)  # fmt: skip
     cs = ", ".join(f"C[r, {j}], S[r, {j}]" for j in range(n))
     cse = ", ".join(f"C[r, {j}] + e, S[r, {j}]" for j in range(n))
     ds = ", ".join(f"D[r, {j}]" for j in range(n))
@@ -68,18 +70,20 @@ def main() -> None:
     print("|---|---:|---|---:|---:|---:|")
     rng = np.random.default_rng(0)
     labels = {"traced": "traced Newton-Euler", "sympy": "SymPy Lagrange-Euler",
-              "point": "point mass J^T J"}  # fmt: skip
+              "point": "point mass J^T J", "swing": "sub-chain + swing terms"}  # fmt: skip
     rows = []
     for name in ("mini-backhoe", "mini-backhoe-swing"):
         m = backhoe.load_machine(name)
         rows += [(name, m, src) for src in ("traced", "sympy")]
+        if m.n > 3:
+            rows.append((name, m, "swing"))
         unit = payload_unit(m)  # the soil runs' payload: a 1 kg point mass in the bucket
         rows += [(f"{name} unit payload", unit, src) for src in ("traced", "sympy", "point")]
     for name, m, source in rows:
         th = rng.uniform(-np.pi, np.pi, (args.states, m.n))
         C, S, D = np.cos(th), np.sin(th), rng.normal(size=th.shape)
         t0 = time.perf_counter()
-        ns = module(m, source == "traced", source == "point")
+        ns = module(m, source in ("traced", "swing"), source == "point", source == "swing")
         ns["through"](C[:2], S[:2], D[:2], m.gravity)
         ns["chain"](C[:2], S[:2], D[:2], m.gravity)
         comp = time.perf_counter() - t0

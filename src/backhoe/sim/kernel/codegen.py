@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from backhoe.dynamics import cache, lagrange, newton_euler, point_mass, tracing
+from backhoe.dynamics import cache, lagrange, newton_euler, point_mass, swing, tracing
 from backhoe.model import constants
 from backhoe.sim.kernel import arms, hydraulic
 from backhoe.sim.kernel import soil as kernel_soil
@@ -81,6 +81,7 @@ _DEPENDS = (
         lagrange.__file__,
         tracing.__file__,
         point_mass.__file__,
+        swing.__file__,
         newton_euler.__file__,
         soil_models.__file__,
         soil_interaction.__file__,
@@ -105,10 +106,19 @@ def available() -> bool:
 #: loop, throughput / latency [ns/state] (2026-12-17, load 3.1): 4-DOF traced 91 / 94, SymPy
 #: 143 / 147; 3-DOF traced 39 / 43, SymPy 16 / 38. So SymPy for 3 joints, traced beyond.
 TRACED = {3: False}
+#: beyond 3 joints, a swing decoupled in M (dynamics.swing) takes the sub-chain's forms and the
+#: swing's terms (True) instead of the traced recursion. bench_closed_forms.py: see
+#: benchmarks/SIMULATE.md (2026-12-17, rigid4)
+SWING = {}
 
 
 def _closed_forms(
-    machine, dynamics: str, gravity: str | None, traced: bool | None = None, point: bool = False
+    machine,
+    dynamics: str,
+    gravity: str | None,
+    traced: bool | None = None,
+    point: bool = False,
+    decoupled: bool | None = None,
 ) -> list[str]:
     """Sources of ``dynamics(q0.., d0.., gx, gy, gz)`` -> the tuple (M row-major, C qd + G) and,
     if named, ``gravity(q0.., gx, gy, gz)`` -> the tuple G, for this machine's numbers [SI,
@@ -117,7 +127,9 @@ def _closed_forms(
     once per stage and shares them with the moment arms). `traced` (default: TRACED by n,
     else True) picks the traced recursion over SymPy's closed forms; `point`, for a point mass
     on the last link (the unit payload, no `gravity`), J^T J and J^T (Jdot qd - g) from the
-    point's Jacobian (dynamics.point_mass)."""
+    point's Jacobian (dynamics.point_mass); `decoupled` (default: SWING by n, else True), for
+    a traced machine whose swing is decoupled in M, the sub-chain's forms and the swing's terms
+    (dynamics.swing) in place of the traced recursion."""
     n = machine.n
     traced = TRACED.get(n, True) if traced is None else traced
     qs = ", ".join(f"q{i}" for i in range(n))
@@ -133,6 +145,9 @@ def _closed_forms(
         return ["@_jit\n" + body, "@_jit\n" + wrapper]
 
     sources = _point_sources if point else _traced_sources if traced else _sympy_sources
+    decoupled = SWING.get(n, True) if decoupled is None else decoupled
+    if traced and not point and decoupled and swing.decoupled(machine):
+        sources = _swing_sources
     out = []
     for name, rates, body in sources(machine, dynamics, gravity, ds):
         out += wrap(name, rates, body)
@@ -145,6 +160,21 @@ def _traced_sources(machine, dynamics, gravity, ds):
     if gravity is not None:
         out.append((gravity, "", tracing.closed_form_lines(machine, f"{gravity}_cs", "gravity")))
     return [(name, rates, "\n".join(lines)) for name, rates, lines in out]
+
+
+def _swing_sources(machine, dynamics, gravity, ds):
+    """(name, rates, source of name_cs) of a machine whose swing is decoupled in M
+    (dynamics.swing): the sub-chain's SymPy forms ``{dynamics}_sub`` (3 joints) or traced
+    forms, and the swing's terms around them; G alone (`gravity`) stays traced."""
+    sub = swing.sub_chain(machine)
+    inner = _closed_forms(sub, f"{dynamics}_sub", None)[0]  # "@_jit\n" + {dynamics}_sub_cs
+    lines = swing.swing_lines(machine, f"{dynamics}_cs", f"{dynamics}_sub_cs")
+    out = [(dynamics, f", {ds}", inner[len("@_jit\n") :] + "\n\n\n@_jit\n" + "\n".join(lines))]
+    if gravity is not None:
+        out.append(
+            (gravity, "", "\n".join(tracing.closed_form_lines(machine, f"{gravity}_cs", "gravity")))
+        )
+    return out
 
 
 def _point_sources(machine, dynamics, gravity, ds):
