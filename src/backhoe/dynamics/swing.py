@@ -70,39 +70,14 @@ def swing_lines(machine, name: str, sub: str) -> list[str]:
     tape = tracing._Tape()
     joints = [ne._Joint(machine, i) for i in range(n)]
     cs = [(tracing._Sym(tape, f"c{j}"), tracing._Sym(tape, f"s{j}")) for j in range(n)]
-    mg = tuple(tracing._Sym(tape, f"mg{k}") for k in range(3))
-
-    def into(j, p, v):  # a vector of frame {j} into frame {p} (p >= j)
-        for k in range(j + 1, p + 1):
-            v = joints[k].to_local(*cs[k], v)
-        return v
-
-    m00, grad, g0 = ne._ZERO, [ne._ZERO] * n, ne._ZERO
-    mgp = joints[0].to_local(*cs[0], mg)
-    for p, jt in enumerate(joints):
-        if p:
-            mgp = jt.to_local(*cs[p], mgp)
-        u = into(0, p, joints[0].axis)
-        r = ne._vadd(jt.pstar, jt.com)  # r_p - o_{k-1}, for k = p down to 0
-        cols = [None] * (p + 1)
-        for k in range(p, -1, -1):
-            if k < p:
-                r = ne._vadd(r, into(k, p, joints[k].pstar))
-            cols[k] = ne._cross(into(k, p, joints[k].axis), r)
-        iu = jt.inertia_times(u)
-        m00 = ne._add(m00, ne._mul(jt.mass, _dot(cols[0], cols[0])), _dot(u, iu))
-        g0 = ne._add(g0, ne._mul(jt.mass, _dot(mgp, cols[0])))
-        spin = ne._cross(iu, u)
-        for k in range(1, p + 1):
-            t = ne._add(ne._mul(jt.mass, _dot(cols[0], ne._cross(u, cols[k]))),
-                        _dot(into(k, p, joints[k].axis), spin))  # fmt: skip
-            grad[k] = ne._add(grad[k], ne._mul(2.0, t))
+    mg0 = joints[0].to_local(*cs[0], tuple(tracing._Sym(tape, f"mg{k}") for k in range(3)))
+    m00, grad, g0 = _swing_terms(joints, cs, mg0)
     w = tracing._Sym(tape, "d0")
     ds = [tracing._Sym(tape, f"d{j}") for j in range(n)]
     h0 = ne._add(ne._mul(w, ne._add(*(ne._mul(grad[k], ds[k]) for k in range(1, n)))), g0)
     half_w2 = ne._mul(0.5, ne._mul(w, w))
     cent = [ne._mul(grad[k], half_w2) for k in range(1, n)]
-    gp = tuple(ne._neg(x) for x in joints[0].to_local(*cs[0], mg))  # g in frame {0}
+    gp = tuple(ne._neg(x) for x in mg0)  # g in frame {0}
     m = n - 1
     call = (f"o = {sub}(" + ", ".join(f"c{j}, s{j}" for j in range(1, n)) + ", "
             + ", ".join(f"d{j}" for j in range(1, n)) + ", "
@@ -120,5 +95,50 @@ def swing_lines(machine, name: str, sub: str) -> list[str]:
     return [f"def {name}({args}, gx, gy, gz):", *(f"    {x}" for x in body), f"    return ({ret},)"]
 
 
+def _swing_terms(joints, cs, mg0) -> tuple:
+    """(M00, [_, dM00/dq1, ..], G0) with every vector in frame {0} (the sub-chain's base):
+    R_0p (rows) from the joints' rotations, the origins o_p and centres of mass r_p, the
+    joints' axes z_{k-1}; mg0 = -g in frame {0}."""
+    n = len(joints)
+    u = joints[0].axis  # the swing axis z_{-1}
+    rot = [[tuple(float(i == k) for k in range(3)) for i in range(3)]]  # R_00 = I
+    for p in range(1, n):
+        cols = [joints[p].to_parent(*cs[p], tuple(float(i == c) for i in range(3)))
+                for c in range(3)]  # fmt: skip
+        rot.append([tuple(_dot(row, cols[k]) for k in range(3))
+                    for row in rot[-1]])  # fmt: skip
+    origin = [tuple(ne._neg(x) for x in joints[0].pstar)]  # o_{-1}, then o_0 = 0, o_1, ..
+    axes = [u]  # z_{k-1}: joint k's axis
+    r = []
+    for p, jt in enumerate(joints):
+        o = ne._vadd(origin[-1], _apply(rot[p], jt.pstar)) if p else (ne._ZERO,) * 3
+        r.append(ne._vadd(o, _apply(rot[p], jt.com)))
+        origin.append(o)
+        if p:
+            axes.append(_apply(rot[p], jt.axis))
+    m00, grad, g0 = ne._ZERO, [ne._ZERO] * n, ne._ZERO
+    for p, jt in enumerate(joints):
+        j0 = ne._cross(u, _vsub(r[p], origin[0]))
+        up = tuple(_dot([row[k] for row in rot[p]], u) for k in range(3))  # R_0p^T u
+        iu = jt.inertia_times(up)
+        m00 = ne._add(m00, ne._mul(jt.mass, _dot(j0, j0)), _dot(up, iu))
+        g0 = ne._add(g0, ne._mul(jt.mass, _dot(mg0, j0)))
+        spin = ne._cross(iu, up)
+        for k in range(1, p + 1):
+            jk = ne._cross(axes[k], _vsub(r[p], origin[k]))
+            zk = tuple(_dot([row[i] for row in rot[p]], axes[k]) for i in range(3))
+            t = ne._add(ne._mul(jt.mass, _dot(j0, ne._cross(u, jk))), _dot(zk, spin))
+            grad[k] = ne._add(grad[k], ne._mul(2.0, t))
+    return m00, grad, g0
+
+
+def _apply(rows, v):
+    return tuple(_dot(row, v) for row in rows)
+
+
 def _dot(u, v):
     return ne._add(*(ne._mul(x, y) for x, y in zip(u, v, strict=True)))
+
+
+def _vsub(u, v):
+    return tuple(ne._sub(x, y) for x, y in zip(u, v, strict=True))
