@@ -5,7 +5,8 @@ relief-pressure force limits, joint-space end-stops and friction, no noise; cycl
 Everything in the loop is generated as straight-line code on scalars for the machine at hand
 and compiled with numba: the closed forms (M and C qd + G from the Lagrange-Euler derivation,
 with the numbers substituted and common subexpressions eliminated, printed by
-:func:`backhoe.dynamics.lagrange.function_source`), the solve for qdd (the adjugate for 3 joints, else Gaussian elimination), and the
+:func:`backhoe.dynamics.lagrange.function_source`), the solve for qdd (the adjugate for 3 joints
+and for the last 3 of a swing decoupled in M, else Gaussian elimination), and the
 RK4 stages, unrolled over the joints. Scalars stay in registers, which is what makes a step cost
 well under a microsecond; the same loop over small arrays ran 2-3 times slower. The moment arms
 (:mod:`.arms`) and the soil (:mod:`.soil`) are numba ``register_jitable`` functions the
@@ -22,6 +23,7 @@ it is compiled in memory.
 from __future__ import annotations
 
 import functools
+import re
 from collections import namedtuple
 from dataclasses import dataclass
 from pathlib import Path
@@ -128,8 +130,8 @@ def _closed_forms(
     else True) picks the traced recursion over SymPy's closed forms; `point`, for a point mass
     on the last link (the unit payload, no `gravity`), J^T J and J^T (Jdot qd - g) from the
     point's Jacobian (dynamics.point_mass); `decoupled` (default: SWING by n, else True), for
-    a traced machine whose swing is decoupled in M, the sub-chain's forms and the swing's terms
-    (dynamics.swing) in place of the traced recursion."""
+    a traced machine of more than 3 joints whose swing is decoupled in M, the sub-chain's
+    forms and the swing's terms (dynamics.swing) in place of the traced recursion."""
     n = machine.n
     traced = TRACED.get(n, True) if traced is None else traced
     qs = ", ".join(f"q{i}" for i in range(n))
@@ -146,7 +148,7 @@ def _closed_forms(
 
     sources = _point_sources if point else _traced_sources if traced else _sympy_sources
     decoupled = SWING.get(n, True) if decoupled is None else decoupled
-    if traced and not point and decoupled and swing.decoupled(machine):
+    if n > 3 and traced and not point and decoupled and swing.decoupled(machine):
         sources = _swing_sources
     out = []
     for name, rates, body in sources(machine, dynamics, gravity, ds):
@@ -351,23 +353,17 @@ def _kernel_source(
             emit(ind, *_CRAMER3.format(a0=a.format(j=0), a1=a.format(j=1),
                                        a2=a.format(j=2)).strip().splitlines())  # fmt: skip
             return
-        # Gaussian elimination on the symmetric positive definite M, no pivoting; the exact
-        # zeros (and what they would add: exact zeros) left out, fill-in tracked
-        zero = set(zeros)
-        for r in J:
-            for j in range(r + 1, n):
-                if (j, r) in zero:
-                    continue
-                emit(ind, f"fac = A{j}{r} / A{r}{r}")
-                for c in (c for c in range(r + 1, n) if (r, c) not in zero):
-                    emit(ind, f"A{j}{c} = -fac * A{r}{c}" if (j, c) in zero
-                         else f"A{j}{c} -= fac * A{r}{c}")  # fmt: skip
-                    zero.discard((j, c))
-                emit(ind, f"e{j} -= fac * e{r}")
-        for r in reversed(J):
-            terms = "".join(f" - A{r}{c} * {a.format(j=c)}" for c in range(r + 1, n)
-                            if (r, c) not in zero)  # fmt: skip
-            emit(ind, f"{a.format(j=r)} = (e{r}{terms}) / A{r}{r}")
+        # a swing decoupled in M (its rows and columns zero against the last three joints'):
+        # the last three by the adjugate as for 3 joints (one division), the first k below
+        split = all((r, c) in zeros for r in range(k) for c in range(k, n)) and not any(
+            (r, c) in zeros for r in range(k, n) for c in range(k, n)
+        )
+        if split:
+            cramer = re.sub(r"A(\d)(\d)", lambda x: f"A{int(x[1]) + k}{int(x[2]) + k}", _CRAMER3)
+            cramer = re.sub(r"\be(\d)\b", lambda x: f"e{int(x[1]) + k}", cramer)
+            emit(ind, *cramer.format(**{f"a{c}": a.format(j=k + c) for c in C3}).strip()
+                 .splitlines())  # fmt: skip
+        _eliminate(emit, ind, a, range(k) if split else J, zeros)
 
     outs = ", ".join(KernelOut._fields)
     emit(0, "@_jit", "def run(a, out):")
@@ -484,6 +480,27 @@ def _kernel_source(
     emit(1, *(f"ST[{2 * n + c}] = nf{c}" for c in C3))
     emit(1, f"ST[{2 * n + 3}], ST[{2 * n + 4}] = first, nonfin", "return ran")
     return "\n".join(L)
+
+
+def _eliminate(emit, ind: int, a: str, J: range, zeros) -> None:
+    """a{j} for j in J: Gaussian elimination on the rows and columns J of the symmetric
+    positive definite M, no pivoting; the exact zeros (and what they would add: exact zeros)
+    left out, fill-in tracked."""
+    zero = set(zeros)
+    for r in J:
+        for j in range(r + 1, J.stop):
+            if (j, r) in zero:
+                continue
+            emit(ind, f"fac = A{j}{r} / A{r}{r}")
+            for c in (c for c in range(r + 1, J.stop) if (r, c) not in zero):
+                emit(ind, f"A{j}{c} = -fac * A{r}{c}" if (j, c) in zero
+                     else f"A{j}{c} -= fac * A{r}{c}")  # fmt: skip
+                zero.discard((j, c))
+            emit(ind, f"e{j} -= fac * e{r}")
+    for r in reversed(J):
+        terms = "".join(f" - A{r}{c} * {a.format(j=c)}" for c in range(r + 1, J.stop)
+                        if (r, c) not in zero)  # fmt: skip
+        emit(ind, f"{a.format(j=r)} = (e{r}{terms}) / A{r}{r}")
 
 
 def _stats_lines(ind: int, n: int) -> list[str]:
