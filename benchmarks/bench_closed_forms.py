@@ -6,7 +6,9 @@ for the soil runs' unit payload (a 1 kg point mass in the bucket, sim.plant.payl
 the point mass's J^T J forms (:func:`backhoe.dynamics.point_mass.point_mass_lines`); beyond 3
 joints also the sub-chain's forms with the swing's terms (:mod:`backhoe.dynamics.swing`).
 Throughput: independent states; latency: each state's angles depend on the last result (as
-the RK4 stages do). Best of --repeat; the load average is printed. Run by hand, asserts nothing.
+the RK4 stages do). Best of --repeat, by the wall clock and by this thread's CPU time (which
+leaves out the time other jobs hold the core); the load average is printed. Run by hand, asserts
+nothing.
 
     python benchmarks/bench_closed_forms.py [--states 200000] [--repeat 5]
 """
@@ -66,11 +68,13 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     print(f"load average before: {os.getloadavg()[0]:.2f}")
-    print("| machine | n | source | throughput [ns/state] | latency [ns/state] | compile [s] |")
-    print("|---|---:|---|---:|---:|---:|")
+    print("| machine | n | source | throughput [ns/state] | latency [ns/state] | throughput CPU "
+          "[ns/state] | latency CPU [ns/state] | compile [s] |")  # fmt: skip
+    print("|---|---:|---|---:|---:|---:|---:|---:|")
     rng = np.random.default_rng(0)
     labels = {"traced": "traced Newton-Euler", "sympy": "SymPy Lagrange-Euler",
-              "point": "point mass J^T J", "swing": "sub-chain + swing terms"}  # fmt: skip
+              "point": "point mass J^T J", "swing": "sub-chain + swing terms",
+              "point swing": "point mass sub-chain + swing terms"}  # fmt: skip
     rows = []
     for name in ("mini-backhoe", "mini-backhoe-swing"):
         m = backhoe.load_machine(name)
@@ -79,24 +83,29 @@ def main() -> None:
             rows.append((name, m, "swing"))
         unit = payload_unit(m)  # the soil runs' payload: a 1 kg point mass in the bucket
         rows += [(f"{name} unit payload", unit, src) for src in ("traced", "sympy", "point")]
+        if m.n > 3:
+            rows.append((f"{name} unit payload", unit, "point swing"))
     for name, m, source in rows:
         th = rng.uniform(-np.pi, np.pi, (args.states, m.n))
         C, S, D = np.cos(th), np.sin(th), rng.normal(size=th.shape)
         t0 = time.perf_counter()
-        ns = module(m, source in ("traced", "swing"), source == "point", source == "swing")
+        ns = module(m, source in ("traced", "swing"), source.startswith("point"),
+                    source.endswith("swing"))  # fmt: skip
         ns["through"](C[:2], S[:2], D[:2], m.gravity)
         ns["chain"](C[:2], S[:2], D[:2], m.gravity)
         comp = time.perf_counter() - t0
-        best = {}
+        best, cpu = {}, {}
         for loop in ("through", "chain"):
-            ts = []
+            ts, cs = [], []
             for _ in range(args.repeat):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.thread_time()
                 ns[loop](C, S, D, m.gravity)
                 ts.append(time.perf_counter() - t0)
+                cs.append(time.thread_time() - c0)
             best[loop] = min(ts) / args.states * 1e9
+            cpu[loop] = min(cs) / args.states * 1e9
         print(f"| {name} | {m.n} | {labels[source]} | {best['through']:.0f} | {best['chain']:.0f} "
-              f"| {comp:.1f} |")  # fmt: skip
+              f"| {cpu['through']:.0f} | {cpu['chain']:.0f} | {comp:.1f} |")  # fmt: skip
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 

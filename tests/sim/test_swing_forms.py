@@ -20,6 +20,7 @@ from reference_models import random_machine
 import backhoe
 from backhoe.dynamics import swing, tracing
 from backhoe.sim.kernel import codegen
+from backhoe.sim.plant import payload_unit
 
 
 def _planar(m):
@@ -38,20 +39,36 @@ def _run(src: list[str]) -> dict:
     return ns
 
 
-@pytest.mark.parametrize("which", ["preset", "random 0", "random 1", "random 2"])
+def _machine(which: str):
+    """The 4-DOF preset or a random machine made planar beyond the swing; "unit": its unit
+    payload (sim.plant.payload_unit: a 1 kg point mass at the payload's centre, massless links)."""
+    if which.startswith("preset"):
+        m = backhoe.load_machine("mini-backhoe-swing")
+    else:
+        rng = np.random.default_rng(20261219 + int(which.split()[1]))
+        m = _planar(random_machine(rng, 4))
+        bucket = backhoe.load_machine("mini-backhoe-swing").bucket
+        com = rng.uniform(-0.5, 0.5, 2)
+        m = dataclasses.replace(m, bucket=dataclasses.replace(bucket, payload_com=com))
+    return payload_unit(m) if which.endswith("unit") else m
+
+
+CASES = ["preset", "random 0", "random 1", "random 2", "preset unit", "random 3 unit"]
+
+
+@pytest.mark.parametrize("which", CASES)
 def test_decoupled_swing_forms_equal_the_traced_forms_and_the_dynamics(which):
     """codegen._closed_forms of a 4-DOF machine whose swing is decoupled (the preset and
     random machines made planar beyond the swing, with random theta offsets, swing-link
-    products of inertia, d and centre of mass) take dynamics.swing's forms, and those equal
+    products of inertia, d and centre of mass), and their unit payloads under the point mass's
+    forms (dynamics.point_mass for the sub-chain), take dynamics.swing's forms, and those equal
     the traced recursion's and backhoe.mass_matrix / inverse_dynamics at qdd = 0 to 1e-12 of
     their largest entry at random states, gravity along the machine's and random directions;
     both leave the same exact zeros in M (the kernel's solve skips them)."""
-    if which == "preset":
-        m = backhoe.load_machine("mini-backhoe-swing")
-    else:
-        m = _planar(random_machine(np.random.default_rng(20261219 + int(which[-1])), 4))
+    m = _machine(which)
+    unit = which.endswith("unit")
     assert swing.decoupled(m)
-    src = codegen._closed_forms(m, "dyn", None)
+    src = codegen._closed_forms(m, "dyn", None, point=unit)
     assert "def dyn_sub_cs(" in src[0]  # the sub-chain's forms, so the swing's path is taken
     traced = tracing.closed_form_lines(m, "traced", "dynamics")
     ns = _run([*src, "\n".join(traced)])

@@ -130,8 +130,8 @@ def _closed_forms(
     else True) picks the traced recursion over SymPy's closed forms; `point`, for a point mass
     on the last link (the unit payload, no `gravity`), J^T J and J^T (Jdot qd - g) from the
     point's Jacobian (dynamics.point_mass); `decoupled` (default: SWING by n, else True), for
-    a traced machine of more than 3 joints whose swing is decoupled in M, the sub-chain's
-    forms and the swing's terms (dynamics.swing) in place of the traced recursion."""
+    a traced or point-mass machine of more than 3 joints whose swing is decoupled in M, the
+    sub-chain's forms (SymPy's, or the point mass's) and the swing's terms (dynamics.swing)."""
     n = machine.n
     traced = TRACED.get(n, True) if traced is None else traced
     qs = ", ".join(f"q{i}" for i in range(n))
@@ -148,8 +148,8 @@ def _closed_forms(
 
     sources = _point_sources if point else _traced_sources if traced else _sympy_sources
     decoupled = SWING.get(n, True) if decoupled is None else decoupled
-    if n > 3 and traced and not point and decoupled and swing.decoupled(machine):
-        sources = _swing_sources
+    if n > 3 and (traced or point) and decoupled and swing.decoupled(machine):
+        sources = functools.partial(_swing_sources, point=point)
     out = []
     for name, rates, body in sources(machine, dynamics, gravity, ds):
         out += wrap(name, rates, body)
@@ -164,12 +164,14 @@ def _traced_sources(machine, dynamics, gravity, ds):
     return [(name, rates, "\n".join(lines)) for name, rates, lines in out]
 
 
-def _swing_sources(machine, dynamics, gravity, ds):
+def _swing_sources(machine, dynamics, gravity, ds, point=False):
     """(name, rates, source of name_cs) of a machine whose swing is decoupled in M
-    (dynamics.swing): the sub-chain's SymPy forms ``{dynamics}_sub`` (3 joints) or traced
-    forms, and the swing's terms around them; G alone (`gravity`) stays traced."""
+    (dynamics.swing): the sub-chain's forms ``{dynamics}_sub`` (SymPy's for 3 joints, the
+    point mass's with `point`) and the swing's terms around them; G alone stays traced."""
     sub = swing.sub_chain(machine)
-    inner = _closed_forms(sub, f"{dynamics}_sub", None)[0]  # "@_jit\n" + {dynamics}_sub_cs
+    inner = _closed_forms(sub, f"{dynamics}_sub", None, point=point)[
+        0
+    ]  # "@_jit\n" + {dynamics}_sub_cs
     lines = swing.swing_lines(machine, f"{dynamics}_cs", f"{dynamics}_sub_cs")
     out = [(dynamics, f", {ds}", inner[len("@_jit\n") :] + "\n\n\n@_jit\n" + "\n".join(lines))]
     if gravity is not None:
