@@ -69,7 +69,7 @@ def test_decoupled_swing_forms_equal_the_traced_forms_and_the_dynamics(which):
     unit = which.endswith("unit")
     assert swing.decoupled(m)
     src = codegen._closed_forms(m, "dyn", None, point=unit)
-    assert "    o = (" in src[0]  # the sub-chain's forms inlined: the swing's path is taken
+    assert "def dyn_sub_cs(" in src[0]  # the sub-chain's forms, so the swing's path is taken
     traced = tracing.closed_form_lines(m, "traced", "dynamics")
     ns = _run([*src, "\n".join(traced)])
     n = m.n
@@ -100,9 +100,9 @@ def test_a_coupled_swing_keeps_the_traced_forms():
     m = random_machine(np.random.default_rng(20261221), 4)
     assert not swing.decoupled(m)
     src = codegen._closed_forms(m, "dyn", None)
-    assert "    o = (" not in src[0]
+    assert "_sub_cs(" not in src[0]
     assert src[0].splitlines()[1:] == tracing.closed_form_lines(m, "dyn_cs", "dynamics")
     with pytest.raises(ValueError, match="not decoupled"):
         swing.swing_lines(m, "dyn_cs", "sub")
     three = backhoe.load_machine("mini-backhoe")
-    assert "    o = (" not in codegen._closed_forms(three, "dyn", None)[0]
+    assert "_sub_cs(" not in codegen._closed_forms(three, "dyn", None)[0]
