@@ -22,7 +22,6 @@ depend on it.
 from __future__ import annotations
 
 import dataclasses
-import re
 
 import numpy as np
 
@@ -61,12 +60,10 @@ def sub_chain(machine):
     )  # fmt: skip
 
 
-def swing_lines(machine, name: str, sub: str, inline: str | None = None) -> list[str]:
+def swing_lines(machine, name: str, sub: str) -> list[str]:
     """closed_form_lines(machine, name, "dynamics") for a decoupled machine (see module doc),
     calling ``{sub}(c1, s1, .., d1, .., gx', gy', gz')`` -> (M' row-major, C' qd' + G'(g')),
-    the sub-chain's closed forms, with gravity g' [m/s^2] in frame {0}; with `inline`, the
-    source of that function, its body in place of the call (straight-line code the compiler
-    sees whole inside the kernel's loop)."""
+    the sub-chain's closed forms, with gravity g' [m/s^2] in frame {0}."""
     n = machine.n
     if not decoupled(machine):
         raise ValueError("swing_lines: the machine's swing column is not decoupled in M")
@@ -82,9 +79,9 @@ def swing_lines(machine, name: str, sub: str, inline: str | None = None) -> list
     cent = [ne._mul(grad[k], half_w2) for k in range(1, n)]
     gp = tuple(ne._neg(x) for x in mg0)  # g in frame {0}
     m = n - 1
-    actual = [f"{x}{j}" for j in range(1, n) for x in "cs"] + [f"d{j}" for j in range(1, n)]
-    actual += [tracing._name(x) for x in gp]
-    call = [f"o = {sub}({', '.join(actual)})"] if inline is None else _inlined(inline, actual)
+    call = (f"o = {sub}(" + ", ".join(f"c{j}, s{j}" for j in range(1, n)) + ", "
+            + ", ".join(f"d{j}" for j in range(1, n)) + ", "
+            + ", ".join(tracing._name(x) for x in gp) + ")")  # fmt: skip
     outs = [tracing._name(m00)] + ["0.0"] * m
     for i in range(1, n):
         outs += ["0.0"] + [f"o[{(i - 1) * m + j - 1}]" for j in range(1, n)]
@@ -93,26 +90,9 @@ def swing_lines(machine, name: str, sub: str, inline: str | None = None) -> list
         c = tracing._name(cent[i - 1])
         outs.append(f"o[{m * m + i - 1}]" + ("" if c == "0.0" else f" - {c}"))
     args = ", ".join(f"c{j}, s{j}" for j in range(n)) + ", " + ", ".join(f"d{j}" for j in range(n))
-    body = ["mg0, mg1, mg2 = -gx, -gy, -gz", *tape.lines, *call]
+    body = ["mg0, mg1, mg2 = -gx, -gy, -gz", *tape.lines, call]
     ret = ", ".join(outs)
     return [f"def {name}({args}, gx, gy, gz):", *(f"    {x}" for x in body), f"    return ({ret},)"]
-
-
-def _inlined(src: str, actual: list[str]) -> list[str]:
-    """The body of the one-return function `src` as lines binding ``o`` to its result: its
-    parameters replaced by the `actual` names, its locals prefixed ``sub_``."""
-    lines = src.strip().splitlines()
-    params = [
-        x.strip() for x in lines[0][lines[0].index("(") + 1 : lines[0].rindex(")")].split(",")
-    ]
-    body = [x.strip() for x in lines[1:]]
-    if not body[-1].startswith("return "):
-        raise ValueError("swing_lines: the sub-chain's function must end in one return")
-    local = {t.strip() for x in body[:-1] for t in x.split("=", 1)[0].split(",")}
-    names = dict(zip(params, actual, strict=True)) | {t: f"sub_{t}" for t in local}
-    word = re.compile(r"\b[A-Za-z_]\w*\b")
-    out = [word.sub(lambda w: names.get(w[0], w[0]), x) for x in body]
-    return [*out[:-1], "o = " + out[-1][len("return ") :]]
 
 
 def _swing_terms(joints, cs, mg0) -> tuple:

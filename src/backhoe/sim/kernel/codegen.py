@@ -169,9 +169,11 @@ def _swing_sources(machine, dynamics, gravity, ds, point=False):
     (dynamics.swing): the sub-chain's forms ``{dynamics}_sub`` (SymPy's for 3 joints, the
     point mass's with `point`) and the swing's terms around them; G alone stays traced."""
     sub = swing.sub_chain(machine)
-    inner = _closed_forms(sub, f"{dynamics}_sub", None, point=point)[0]  # "@_jit\n" + def ..
-    lines = swing.swing_lines(machine, f"{dynamics}_cs", "", inline=inner[len("@_jit\n") :])
-    out = [(dynamics, f", {ds}", "\n".join(lines))]
+    inner = _closed_forms(sub, f"{dynamics}_sub", None, point=point)[
+        0
+    ]  # "@_jit\n" + {dynamics}_sub_cs
+    lines = swing.swing_lines(machine, f"{dynamics}_cs", f"{dynamics}_sub_cs")
+    out = [(dynamics, f", {ds}", inner[len("@_jit\n") :] + "\n\n\n@_jit\n" + "\n".join(lines))]
     if gravity is not None:
         out.append(
             (gravity, "", "\n".join(tracing.closed_form_lines(machine, f"{gravity}_cs", "gravity")))
