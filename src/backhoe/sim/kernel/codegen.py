@@ -196,9 +196,18 @@ def _point_sources(machine, dynamics, gravity, ds):
 POINT_UNIT = {3: False}
 
 
+#: the unit payload's point-mass forms with a decoupled swing split as the plant's (True) or
+#: whole (False). In the compiled loop alone the split is faster (bench_closed_forms.py, 4-DOF
+#: 16 against 23 ns/state thread CPU), in the kernel slower: the 4-DOF loam run fell from
+#: 1115-1147x to 987-1031x real time (thread CPU, alternating, load 4.5-5, 2026-12-17)
+SWING_UNIT = {}
+
+
 def _unit_forms(unit) -> list[str]:
-    """The unit payload's closed forms dyn_unit / dyn_unit_cs (see POINT_UNIT)."""
-    return _closed_forms(unit, "dyn_unit", None, point=POINT_UNIT.get(unit.n, True))
+    """The unit payload's closed forms dyn_unit / dyn_unit_cs (see POINT_UNIT, SWING_UNIT)."""
+    point = POINT_UNIT.get(unit.n, True)
+    return _closed_forms(unit, "dyn_unit", None, point=point,
+                         decoupled=SWING_UNIT.get(unit.n, False))  # fmt: skip
 
 
 def _sympy_sources(machine, dynamics, gravity, ds):
