@@ -12,7 +12,13 @@ from backhoe.cycles.analysis import (
 )
 from backhoe.cycles.joystick import SpoolLog, load_spool_log
 from backhoe.cycles.pump import PumpDemand, pump_demand
-from backhoe.cycles.sampling import Trajectory, profile, sample_cycle, trapezoid_timing
+from backhoe.cycles.sampling import (
+    Trajectory,
+    fourier_series,
+    profile,
+    sample_cycle,
+    trapezoid_timing,
+)
 from backhoe.cycles.spec import PROFILES, Cycle, Segment, cycle_from_dict, cycle_names, load_cycle
 
 __all__ = [
@@ -24,6 +30,7 @@ __all__ = [
     "load_cycle",
     "Trajectory",
     "profile",
+    "fourier_series",
     "sample_cycle",
     "trapezoid_timing",
     "CycleResult",

@@ -9,7 +9,12 @@ ended, at rest, and ends at rest:
   constant cylinder speed), mapped to joints exactly through the bucket four-bar;
 * ``cartesian``: the bucket tip along a straight line or a circular arc in the digging plane, with
   the bucket angle going from its start to a target with the same profile as the path,
-  through inverse kinematics (the swing is held).
+  through inverse kinematics (the swing is held);
+* ``fourier``: every joint on a finite Fourier series (Swevers, Ganseman, Tukel, De Schutter and
+  Van Brussel, "Optimal robot excitation and identification", IEEE T-RA 13(5), 1997), played for
+  a whole number of periods; q, qd and qdd are evaluated analytically (:func:`fourier_series`).
+  The coefficients are the joint rates' (deg/s in the file), constrained so that the segment
+  starts and ends at rest where the previous segment ended.
 
 At a boundary between segments the shared sample belongs to the earlier segment: where a
 profile's acceleration jumps there (cubic, trapezoid), the sample shows the left-hand value.
@@ -36,7 +41,7 @@ from backhoe.kinematics.chain import frames
 from backhoe.kinematics.inverse import inverse_kinematics
 from backhoe.model.loads import ResistiveForce
 
-__all__ = ["profile", "trapezoid_timing", "Trajectory", "sample_cycle"]
+__all__ = ["profile", "trapezoid_timing", "fourier_series", "Trajectory", "sample_cycle"]
 
 
 def profile(kind: str, tau, *, accel_fraction: float = 0.25):
@@ -337,11 +342,60 @@ def _cartesian_segment(machine, seg: Segment, q0: np.ndarray, dt: float):
     return t, q, qd, qdd
 
 
+def fourier_series(q0, a, b, base_frequency: float, t):
+    """A finite Fourier series that leaves q0 at rest (Swevers et al. 1997, eq. for q_i(t)).
+
+    With w = 2 pi f and harmonics k = 1..H, joint j follows
+    qd_j(t) = sum_k a_jk cos(w k t) + b_jk sin(w k t), hence
+    q_j(t) = q0_j + sum_k a_jk / (w k) sin(w k t) - b_jk / (w k) (cos(w k t) - 1),
+    so q(0) = q0; qd(0) = sum_k a_jk and qdd(0) = w sum_k k b_jk, which the caller keeps zero.
+
+    Parameters
+    ----------
+    q0 : array_like, shape (n,)
+        Joint angles at t = 0 [rad].
+    a, b : array_like, shape (n, H)
+        Cosine and sine coefficients of the joint rates [rad/s].
+    base_frequency : float
+        f [Hz], > 0.
+    t : array_like, shape (N,)
+        Times [s].
+
+    Returns
+    -------
+    q, qd, qdd : ndarray, shape (N, n)
+        Joint angles [rad], rates [rad/s] and accelerations [rad/s^2].
+    """
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    wk = 2 * math.pi * base_frequency * np.arange(1, a.shape[1] + 1)  # (H,) [rad/s]
+    phase = np.asarray(t, dtype=float)[:, None] * wk  # (N, H)
+    c, s = np.cos(phase), np.sin(phase)
+    q = np.asarray(q0, dtype=float) + (s / wk) @ a.T - ((c - 1) / wk) @ b.T
+    return q, c @ a.T + s @ b.T, (c * wk) @ b.T - (s * wk) @ a.T
+
+
+def _fourier_segment(machine, seg: Segment, q0: np.ndarray, dt: float):
+    n = machine.n
+    if len(seg.fourier_a_deg_s) != n:
+        raise InputError(
+            f"segment '{seg.name}': `fourier_a_deg_s` needs {n} rows (one per joint); "
+            f"got {len(seg.fourier_a_deg_s)}"
+        )
+    t = _times(seg.periods / seg.base_frequency_hz, dt)
+    a, b = np.radians(seg.fourier_a_deg_s), np.radians(seg.fourier_b_deg_s)
+    return (t, *fourier_series(q0, a, b, seg.base_frequency_hz, t))
+
+
 def _wrap_pi(x: float) -> float:
     return (x + math.pi) % (2 * math.pi) - math.pi
 
 
-_KINDS = {"joint": _joint_segment, "cylinder": _cylinder_segment, "cartesian": _cartesian_segment}
+_KINDS = {
+    "joint": _joint_segment,
+    "cylinder": _cylinder_segment,
+    "cartesian": _cartesian_segment,
+    "fourier": _fourier_segment,
+}
 
 
 def _check_limits(machine, seg_name, t, q, t0):

@@ -1,4 +1,5 @@
-"""Cycle files: a start pose and segments (joint, cylinder, cartesian), validated with pydantic.
+"""Cycle files: a start pose and segments (joint, cylinder, cartesian, fourier), validated with
+pydantic.
 
 The segment kinds and profiles are described in :mod:`backhoe.cycles.sampling`, which turns a
 :class:`Cycle` into sampled trajectories.
@@ -31,7 +32,7 @@ class Segment(StrictModel):
     """One segment of a cycle (see the module docstring). Angles in degrees, lengths in m."""
 
     name: str
-    kind: Literal["joint", "cylinder", "cartesian"]
+    kind: Literal["joint", "cylinder", "cartesian", "fourier"]
     profile: Literal["cubic", "quintic", "trapezoid"] = "quintic"
     accel_fraction: Annotated[float, Field(gt=0, le=0.5)] = 0.25
     duration: PositiveF | list[PositiveF] | None = Field(
@@ -51,6 +52,15 @@ class Segment(StrictModel):
     arc_center: list[Finite] | None = None
     bucket_angle_deg: Finite | None = Field(None, description="bucket link angle at the end [deg]")
     branch: Literal["elbow-up", "elbow-down"] = "elbow-up"
+    # fourier segments: qd_j(t) = sum_k a_jk cos(2 pi f k t) + b_jk sin(2 pi f k t), k = 1..H
+    base_frequency_hz: PositiveF | None = Field(None, description="f [Hz]; one period is 1/f")
+    periods: Annotated[int, Field(ge=1)] | None = Field(None, description="whole periods played")
+    fourier_a_deg_s: list[list[Finite]] | None = Field(
+        None, description="(n, H) cosine coefficients of the joint rates [deg/s]"
+    )
+    fourier_b_deg_s: list[list[Finite]] | None = Field(
+        None, description="(n, H) sine coefficients of the joint rates [deg/s]"
+    )
     load: LoadSpec | None = None
     dump: bool = Field(False, description="the bucket's payload is emptied over this segment")
 
@@ -60,6 +70,7 @@ class Segment(StrictModel):
             "joint": ["target_deg"],
             "cylinder": ["target_length"],
             "cartesian": ["path", "target_tip", "bucket_angle_deg"],
+            "fourier": ["base_frequency_hz", "periods", "fourier_a_deg_s", "fourier_b_deg_s"],
         }[self.kind]
         for f in need:
             if getattr(self, f) is None:
@@ -72,6 +83,9 @@ class Segment(StrictModel):
             "rate_limit_m_s",
             "accel_limit_m_s2",
         )
+        if self.kind == "fourier":
+            self._check_fourier(lim_fields)
+            return self
         if self.duration is not None and any(getattr(self, f) is not None for f in lim_fields):
             raise ValueError(
                 f"segment '{self.name}': give either `duration` or rate and acceleration limits, not both"
@@ -92,6 +106,31 @@ class Segment(StrictModel):
                     f"segment '{self.name}': rate and acceleration limits plan a trapezoid; set profile = \"trapezoid\""
                 )
         return self
+
+    def _check_fourier(self, lim_fields):
+        """The series' shape and its rest-to-rest constraints (Swevers et al. 1997)."""
+        for f in ("duration", *lim_fields):
+            if getattr(self, f) is not None:
+                raise ValueError(
+                    f"segment '{self.name}' (fourier) takes no `{f}`: its duration is "
+                    "`periods` / `base_frequency_hz`"
+                )
+        a, b = self.fourier_a_deg_s, self.fourier_b_deg_s
+        H = len(a[0]) if a else 0
+        if not a or H == 0 or any(len(r) != H for r in (*a, *b)) or len(b) != len(a):
+            raise ValueError(
+                f"segment '{self.name}': `fourier_a_deg_s` and `fourier_b_deg_s` must both be "
+                "(joints, harmonics) tables with the same, non-zero number of harmonics per joint"
+            )
+        k = np.arange(1, H + 1)
+        for j, (aj, bj) in enumerate(zip(a, b, strict=True)):
+            tol = 1e-9 * max(1.0, float(np.abs(aj).sum() + (k * np.abs(bj)).sum()))
+            if abs(sum(aj)) > tol or abs(float(k @ np.asarray(bj))) > tol:
+                raise ValueError(
+                    f"segment '{self.name}', joint {j}: a Fourier segment starts and ends at rest, "
+                    f"so sum_k a_k = 0 and sum_k k b_k = 0 [deg/s]; got {sum(aj):.6g} and "
+                    f"{float(k @ np.asarray(bj)):.6g}"
+                )
 
 
 class CycleSpec(StrictModel):
