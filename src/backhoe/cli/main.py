@@ -19,6 +19,7 @@ from backhoe.cli import (
     convert,
     cycles,
     dynamics,
+    excite,
     export,
     hydraulics,
     lift,
@@ -50,6 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
         lift,
         report,
         export,
+        excite,
     ):
         group.add_parsers(sub)
     return p

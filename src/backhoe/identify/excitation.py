@@ -19,13 +19,17 @@ thousands per generation), and the multi-start covers the local minima.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import tomli_w
 
+from backhoe.cycles.analysis import analyze_cycle
+from backhoe.cycles.pump import pump_demand
 from backhoe.cycles.sampling import fourier_series, sample_cycle
 from backhoe.cycles.spec import Cycle, cycle_from_dict
 from backhoe.errors import InputError
@@ -112,10 +116,17 @@ class Excitation:
     within_limits : bool
         Whether the dense sampling keeps the stroke-derived joint range, the rates and the
         accelerations.
+    pressure_ratio : float or None
+        Highest cylinder pressure / relief pressure along the cycle without external load
+        (:func:`backhoe.analyze_cycle`); None without hydraulics.
+    pump_flow_share : float or None
+        Peak pump flow needed / the pump's flow (:func:`backhoe.pump_demand`); None without a
+        circuit.
     converged : bool
         Whether SLSQP reported success for the best start.
     success : bool
-        converged and within_limits.
+        converged, within_limits, pressure_ratio <= 1 and the pump can deliver the cycle
+        (flow and power), where the machine gives them.
     iterations : int
         SLSQP iterations summed over the starts.
     evaluations : int
@@ -140,6 +151,8 @@ class Excitation:
     peak_rate: np.ndarray
     peak_acceleration: np.ndarray
     within_limits: bool
+    pressure_ratio: float | None
+    pump_flow_share: float | None
     converged: bool
     success: bool
     iterations: int
@@ -171,9 +184,37 @@ class Excitation:
             ],
         }
 
+    def cycle_toml(self, name: str = "excitation", *, joint_names=None, header: str = "") -> str:
+        """The cycle file's text: :meth:`cycle_dict` with one line per joint's coefficients,
+        named in a comment (floats as repr: the file reads back to the same doubles)."""
+        d = self.cycle_dict(name)
+        seg = d.pop("segments")[0]
+        names = joint_names or [f"joint {j}" for j in range(self.start.size)]
+        text = "".join(f"# {line}\n" for line in header.splitlines())
+        text += "".join(f"{k} = {_toml_value(v)}\n" for k, v in d.items()) + "\n[[segments]]\n"
+        text += (
+            "# joint rates qd_j(t) = sum_k a_jk cos(2 pi f k t) + b_jk sin(2 pi f k t), k = 1..H, "
+            "[deg/s]\n"
+        )
+        for key, v in seg.items():
+            if key.startswith("fourier_"):
+                rows = zip(v, names, strict=True)
+                v = "[\n" + "".join(f"    {_toml_value(r)},  # {nm}\n" for r, nm in rows) + "]"
+            else:
+                v = _toml_value(v)
+            text += f"{key} = {v}\n"
+        return text
+
     def cycle(self, name: str = "excitation") -> Cycle:
         """The excitation as a :class:`backhoe.cycles.Cycle`."""
         return cycle_from_dict(self.cycle_dict(name), source="excitation")
+
+
+def _toml_value(v) -> str:
+    """One TOML value on one line (tomli_w writes a float as its repr)."""
+    if isinstance(v, list):
+        return "[" + ", ".join(map(_toml_value, v)) + "]"
+    return tomli_w.dumps({"v": v}).removeprefix("v = ").strip()
 
 
 def _per_joint(name, value, n, joint_names) -> np.ndarray | None:
@@ -183,7 +224,9 @@ def _per_joint(name, value, n, joint_names) -> np.ndarray | None:
     if v is None:
         v = np.asarray(value, dtype=float)
         if v.shape != (n,):
-            raise InputError(f"`{name}` needs 1 or {n} values ({', '.join(joint_names)}); got {v.size}")
+            raise InputError(
+                f"`{name}` needs 1 or {n} values ({', '.join(joint_names)}); got {v.size}"
+            )
     if not np.all(np.isfinite(v) & (v > 0)):
         raise InputError(f"`{name}` must be positive and finite; got {v.tolist()}")
     return v.copy()
@@ -322,9 +365,12 @@ def _check_design_args(harmonics, base_frequency_hz, periods, samples, starts, m
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
             raise InputError(f"`{name}` must be an integer >= {lo}; got {v!r}")
     if isinstance(base_frequency_hz, bool) or not (
-        isinstance(base_frequency_hz, int | float | np.floating) and 0 < base_frequency_hz < math.inf
+        isinstance(base_frequency_hz, int | float | np.floating)
+        and 0 < base_frequency_hz < math.inf
     ):
-        raise InputError(f"`base_frequency_hz` must be a positive number [Hz]; got {base_frequency_hz!r}")
+        raise InputError(
+            f"`base_frequency_hz` must be a positive number [Hz]; got {base_frequency_hz!r}"
+        )
 
 
 def _naive(series: _Series, start, amplitude):
@@ -456,7 +502,7 @@ def design_excitation(
         condition=cond(res.x), condition_start=cond(x0), condition_naive=cond(x_naive),
         condition_dense=math.nan, limits=lim, ranges=np.zeros((machine.n, 2)),
         peak_rate=np.zeros(machine.n), peak_acceleration=np.zeros(machine.n),
-        within_limits=False, converged=bool(res.success), success=False,
+        within_limits=False, pressure_ratio=None, pump_flow_share=None, converged=bool(res.success), success=False,
         iterations=iterations, evaluations=evaluations, seconds=seconds,
         message=str(res.message), friction=friction,
     )  # fmt: skip
@@ -464,15 +510,11 @@ def design_excitation(
 
 
 def _dense_check(machine, exc: Excitation, cols, dt: float) -> Excitation:
-    """The whole cycle sampled at dt: ranges, peaks, limits and cond(Y_b)."""
-    import dataclasses
-
+    """The whole cycle sampled at dt: ranges, peaks, limits, pressures, pump and cond(Y_b)."""
     try:
-        tr = sample_cycle(machine, exc.cycle(), dt=dt)  # checks the stroke-derived range
-        inside_range = True
+        tr = sample_cycle(machine, exc.cycle(), dt=dt)  # raises outside the stroke-derived range
     except InputError:
         tr = None
-        inside_range = False
     if tr is None:
         t = np.arange(0.0, exc.periods / exc.base_frequency_hz + dt / 2, dt)
         q, qd, qdd = fourier_series(exc.start, exc.a, exc.b, exc.base_frequency_hz, t)
@@ -481,8 +523,16 @@ def _dense_check(machine, exc: Excitation, cols, dt: float) -> Excitation:
     lim = exc.limits
     peak_rate, peak_acc = np.abs(qd).max(0), np.abs(qdd).max(0)
     within = bool(
-        inside_range and np.all(peak_rate <= lim.rate) and np.all(peak_acc <= lim.acceleration)
+        tr is not None and np.all(peak_rate <= lim.rate) and np.all(peak_acc <= lim.acceleration)
     )
+    ratio = flow_share = None
+    deliverable = True
+    if tr is not None and machine.hydraulics is not None:
+        result = analyze_cycle(machine, tr)
+        ratio = max(r.ratio for r in result.relief)
+        if machine.circuit is not None:
+            pump = pump_demand(machine, result)
+            flow_share, deliverable = pump.peak_flow / pump.flow_available, pump.deliverable
     Y = regressor(machine, q, qd, qdd, friction=exc.friction)[..., cols]
     return dataclasses.replace(
         exc,
@@ -490,6 +540,8 @@ def _dense_check(machine, exc: Excitation, cols, dt: float) -> Excitation:
         peak_rate=peak_rate,
         peak_acceleration=peak_acc,
         within_limits=within,
-        success=within and exc.converged,
+        pressure_ratio=ratio,
+        pump_flow_share=flow_share,
+        success=bool(within and exc.converged and (ratio is None or ratio <= 1.0) and deliverable),
         condition_dense=float(np.linalg.cond(Y.reshape(-1, cols.size))),
     )
