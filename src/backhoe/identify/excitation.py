@@ -399,6 +399,37 @@ def _feasible_start(rng, series: _Series, G, h, lim: ExcitationLimits):
     return x0 + 0.9 * np.min(slack[Gd > 0] / Gd[Gd > 0]) * d
 
 
+def _multistart(cond, G, h, rng, series, lim, starts, max_iterations) -> dict:
+    """SLSQP on log10 cond from `starts` feasible random starts. SLSQP's iterates may leave
+    G x <= h on the way, so the result is the best *feasible* point it evaluated (the start is
+    one), with the start and the run it came from."""
+    from scipy.optimize import minimize
+
+    best = {"value": math.inf, "iterations": 0}
+    run = {}
+
+    def objective(x):
+        c = cond(x)
+        value = math.log10(c) if math.isfinite(c) else 300.0
+        if value < best["value"] and np.all(G @ x <= h + 1e-12):
+            best.update(value=value, x=x.copy(), x0=run["x0"], run=run["index"])
+        return value
+
+    constraint = {"type": "ineq", "fun": lambda x: h - G @ x, "jac": lambda x: -G}
+    results = []
+    for index in range(starts):
+        run.update(x0=_feasible_start(rng, series, G, h, lim), index=index)
+        res = minimize(
+            objective, run["x0"], method="SLSQP", constraints=[constraint],
+            options={"maxiter": max_iterations, "ftol": 1e-6},
+        )  # fmt: skip
+        objective(res.x)  # SLSQP's last point, in case it was not the last one evaluated
+        results.append(res)
+        best["iterations"] += int(res.nit)
+    best["res"] = results[best["run"]]
+    return best
+
+
 def design_excitation(
     machine,
     *,
@@ -445,8 +476,6 @@ def design_excitation(
     -------
     Excitation
     """
-    from scipy.optimize import minimize
-
     _check_design_args(harmonics, base_frequency_hz, periods, samples, starts, max_iterations)
     machine.require_mass_properties("an excitation design")
     lim = excitation_limits(
@@ -471,40 +500,24 @@ def design_excitation(
         Y = regressor(machine, q, qd, qdd, friction=friction)[..., cols]
         return float(np.linalg.cond(Y.reshape(-1, cols.size)))
 
-    def objective(x):
-        c = cond(x)
-        return math.log10(c) if math.isfinite(c) else 300.0
-
-    rng = np.random.default_rng(seed)
-    constraint = {"type": "ineq", "fun": lambda x: h - G @ x, "jac": lambda x: -G}
     t0 = time.perf_counter()
-    best, iterations = None, 0
-    for _ in range(starts):
-        x0 = _feasible_start(rng, con_series, G, h, lim)
-        res = minimize(
-            objective, x0, method="SLSQP", constraints=[constraint],
-            options={"maxiter": max_iterations, "ftol": 1e-6},
-        )  # fmt: skip
-        iterations += int(res.nit)
-        feasible = np.all(G @ res.x <= h + 1e-9)
-        if feasible and (best is None or res.fun < best[0].fun):
-            best = (res, x0)
+    best = _multistart(
+        cond, G, h, np.random.default_rng(seed), con_series, lim, starts, max_iterations
+    )
     seconds = time.perf_counter() - t0
-    if best is None:
-        raise InputError("no SLSQP start ended within the limits; loosen them or add `starts`")
-    res, x0 = best
-    start, a, b = obj_series.split(res.x)
-    q_span = obj_series.states(res.x)[0]
+    x, x0, res, iterations = best["x"], best["x0"], best["res"], best["iterations"]
+    start, a, b = obj_series.split(x)
+    q_span = obj_series.states(x)[0]
     x_naive = _naive(obj_series, start, q_span.max(0) - q_span.min(0))
     evaluations = count[0]
     exc = Excitation(
         start=start, a=a, b=b, base_frequency_hz=f, periods=periods,
-        condition=cond(res.x), condition_start=cond(x0), condition_naive=cond(x_naive),
+        condition=cond(x), condition_start=cond(x0), condition_naive=cond(x_naive),
         condition_dense=math.nan, limits=lim, ranges=np.zeros((machine.n, 2)),
         peak_rate=np.zeros(machine.n), peak_acceleration=np.zeros(machine.n),
-        within_limits=False, pressure_ratio=None, pump_flow_share=None, converged=bool(res.success), success=False,
-        iterations=iterations, evaluations=evaluations, seconds=seconds,
-        message=str(res.message), friction=friction,
+        within_limits=False, pressure_ratio=None, pump_flow_share=None,
+        converged=bool(res.success), success=False, iterations=iterations,
+        evaluations=evaluations, seconds=seconds, message=str(res.message), friction=friction,
     )  # fmt: skip
     return _dense_check(machine, exc, cols, dense_dt)
 
