@@ -48,6 +48,7 @@ DEFERRED = {
     "scipy.integrate": "0.7 s to import (scipy.special); only solve_ivp and the cycle energy integral need it",
     "backhoe.dynamics.symbolic": "imports SymPy (0.4-0.7 s); needed only when a disk cache misses or for LaTeX",
     "sympy": "as backhoe.dynamics.symbolic",
+    "backhoe.dynamics.symbolic_regressor": "imports SymPy; needed only when the regressor's disk cache misses",
     "backhoe.dynamics.compiled": "imports numba (0.8 s); only the compiled dynamics need it",
     "backhoe.kinematics.compiled": "imports numba (0.8 s); only the compiled tip kinematics need it",
     "backhoe.hydraulics.compiled": "imports numba (0.8 s); only the compiled cylinder kinematics need it",

@@ -27,6 +27,7 @@ from backhoe.hydraulics.ratings import (
     max_digging_force,
     positioned_digging_force,
 )
+from backhoe.identify.regressor import regressor
 from backhoe.kinematics import *  # noqa: F403
 from backhoe.kinematics import __all__ as _kin_all
 from backhoe.machines import load_machine, machine_from_dict, preset_names
@@ -69,4 +70,5 @@ __all__ = [
     "load_machine",
     "machine_from_dict",
     "preset_names",
+    "regressor",
 ]

@@ -6,3 +6,24 @@ tau = Y(q, qd, qdd) pi (Atkeson, An and Hollerbach 1986; Gautier and Khalil 1990
 parameters; Wensing, Kim and Slotine 2017 for physical consistency; Tafazoli, Lawrence and
 Salcudean 1999 for excavator arms).
 """
+
+from backhoe.identify.base import BaseParameters, base_parameters
+from backhoe.identify.parameters import (
+    FRICTION_PARAMETERS,
+    LINK_PARAMETERS,
+    machine_with_parameters,
+    parameter_names,
+    standard_parameters,
+)
+from backhoe.identify.regressor import regressor
+
+__all__ = [
+    "LINK_PARAMETERS",
+    "FRICTION_PARAMETERS",
+    "parameter_names",
+    "standard_parameters",
+    "machine_with_parameters",
+    "regressor",
+    "BaseParameters",
+    "base_parameters",
+]

@@ -18,12 +18,12 @@ from backhoe.hydraulics.api import joint_limits
 from backhoe.hydraulics.geometry import cylinder_kinematics
 from backhoe.kinematics.chain import frames
 from backhoe.model.constants import STANDARD_GRAVITY
+from backhoe.model.friction import COULOMB_EPS  # rad/s: tanh(qd / COULOMB_EPS)
 from backhoe.soil.interaction import MOBILISATION_DISTANCE, soil_state
 
 __all__ = ["Plant", "payload_unit", "end_stop_stiffness", "STOP_OMEGA", "COULOMB_EPS"]
 
 STOP_OMEGA = 200.0  # rad/s: natural frequency of an end-stop on its joint's own inertia
-COULOMB_EPS = 1e-3  # rad/s: Coulomb friction smoothed as tanh(qd / COULOMB_EPS)
 
 
 def end_stop_stiffness(machine, omega: float = STOP_OMEGA) -> tuple[np.ndarray, np.ndarray]:
