@@ -176,8 +176,6 @@ def test_design_is_deterministic_for_a_seed(machine):
     np.testing.assert_array_equal(one.a, two.a)
     np.testing.assert_array_equal(one.b, two.b)
     np.testing.assert_array_equal(one.start, two.start)
-    other = design_excitation(machine, **{**kw, "seed": 8})
-    assert not np.array_equal(one.start, other.start)
 
 
 def test_cycle_file_round_trips(machine, design, tmp_path):

@@ -170,7 +170,10 @@ def add_parsers(sub) -> None:
         "--samples", type=int, default=100, help="instants per period in cond(Y_b) (default 100)"
     )
     ex.add_argument("--seed", type=int, default=0, help="seed of the random starts (default 0)")
-    ex.add_argument("--starts", type=int, default=4, help="SLSQP starts (default 4)")
+    ex.add_argument(
+        "--starts", type=int, default=3,
+        help="random SLSQP starts beside the multi-sine one (default 3)",
+    )  # fmt: skip
     ex.add_argument(
         "--max-iterations", type=int, default=200, help="SLSQP iterations per start (default 200)"
     )

@@ -11,8 +11,8 @@ linear inequality G x <= h, known exactly with its gradient.
 
 The objective is log10 cond(Y_b), Y_b the base regressor (:func:`backhoe.identify.base`) stacked
 at `samples` instants of one period (periodic: the other periods repeat it). It is smooth almost
-everywhere but not convex, so SLSQP (linear constraints, exact) is run from several seeded,
-feasible random starts and the best result is kept: a gradient method over tens of variables
+everywhere but not convex, so SLSQP (linear constraints, exact) is run from a multi-sine start
+and several seeded, feasible random starts and the best result is kept: a gradient method over tens of variables
 needs far fewer regressor evaluations than a global penalty method (differential evolution needs
 thousands per generation), and the multi-start covers the local minima.
 """
@@ -102,7 +102,8 @@ class Excitation:
     condition : float
         cond(Y_b) at the optimiser's samples [-].
     condition_start : float
-        cond(Y_b) of the start guess the best result came from [-].
+        cond(Y_b) of the start guess the best result came from (the multi-sine or a random
+        start) [-].
     condition_naive : float
         cond(Y_b) of a naive multi-sine (Schroeder phases, every harmonic equal, joints shifted
         in phase) with the same start pose and joint excursions [-].
@@ -359,7 +360,7 @@ def _check_design_args(harmonics, base_frequency_hz, periods, samples, starts, m
     for name, v, lo in (
         ("harmonics", harmonics, 2),
         ("periods", periods, 1),
-        ("starts", starts, 1),
+        ("starts", starts, 0),
         ("max_iterations", max_iterations, 1),
     ):
         if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < lo:
@@ -387,20 +388,37 @@ def _naive(series: _Series, start, amplitude):
     return x
 
 
-def _feasible_start(rng, series: _Series, G, h, lim: ExcitationLimits):
-    """A random point well inside G x <= h: a start pose in the middle half of the range and a
-    random direction of z, scaled to 0.9 of the way to the nearest constraint."""
+def _scaled_inside(x, d, G, h, series: _Series):
+    """x + 0.9 s_j d_j per joint j, s_j the step to joint j's nearest constraint (each row of
+    G x <= h holds one joint only, so the joints scale independently)."""
+    out = x.copy()
+    for j in range(series.n):
+        rows = series.joint_rows(j)[1:]
+        dj = np.zeros_like(d)
+        dj[rows] = d[rows]
+        slack, Gd = h - G @ x, G @ dj
+        out[rows] += 0.9 * np.min(slack[Gd > 0] / Gd[Gd > 0]) * d[rows]
+    return out
+
+
+def _starts(rng, series: _Series, G, h, lim: ExcitationLimits, count: int):
+    """The multi-sine of :func:`_naive` about the middle of the range, then `count` random
+    points (a start pose in the middle half of the range, a random direction of z), each scaled
+    per joint to 0.9 of the way to its nearest constraint."""
     mid, half = (lim.lower + lim.upper) / 2, (lim.upper - lim.lower) / 2
-    x0 = np.zeros(series.size)
-    x0[: series.n] = mid + rng.uniform(-0.5, 0.5, series.n) * half
-    d = np.zeros(series.size)
-    d[series.n :] = rng.standard_normal(series.size - series.n)
-    slack, Gd = h - G @ x0, G @ d
-    return x0 + 0.9 * np.min(slack[Gd > 0] / Gd[Gd > 0]) * d
+    naive = _naive(series, mid, half)
+    naive[: series.n] = 0.0
+    yield _scaled_inside(np.r_[mid, np.zeros(series.size - series.n)], naive, G, h, series)
+    for _ in range(count):
+        x0 = np.zeros(series.size)
+        x0[: series.n] = mid + rng.uniform(-0.5, 0.5, series.n) * half
+        d = np.zeros(series.size)
+        d[series.n :] = rng.standard_normal(series.size - series.n)
+        yield _scaled_inside(x0, d, G, h, series)
 
 
 def _multistart(cond, G, h, rng, series, lim, starts, max_iterations) -> dict:
-    """SLSQP on log10 cond from `starts` feasible random starts. SLSQP's iterates may leave
+    """SLSQP on log10 cond from the multi-sine and `starts` random feasible starts. SLSQP's iterates may leave
     G x <= h on the way, so the result is the best *feasible* point it evaluated (the start is
     one), with the start and the run it came from."""
     from scipy.optimize import minimize
@@ -417,8 +435,8 @@ def _multistart(cond, G, h, rng, series, lim, starts, max_iterations) -> dict:
 
     constraint = {"type": "ineq", "fun": lambda x: h - G @ x, "jac": lambda x: -G}
     results = []
-    for index in range(starts):
-        run.update(x0=_feasible_start(rng, series, G, h, lim), index=index)
+    for index, x0 in enumerate(_starts(rng, series, G, h, lim, starts)):
+        run.update(x0=x0, index=index)
         res = minimize(
             objective, run["x0"], method="SLSQP", constraints=[constraint],
             options={"maxiter": max_iterations, "ftol": 1e-6},
@@ -438,7 +456,7 @@ def design_excitation(
     periods: int = 2,
     samples: int = 100,
     seed: int = 0,
-    starts: int = 4,
+    starts: int = 3,
     max_iterations: int = 200,
     margin_deg: float = 3.0,
     rate_limit=None,
@@ -462,7 +480,8 @@ def design_excitation(
     seed : int
         Seeds the random starts: the result is the same for the same seed.
     starts : int
-        SLSQP runs from that many feasible random starts; the best is kept.
+        Random feasible starts, beside the multi-sine one: starts + 1 SLSQP runs; the best
+        result is kept.
     max_iterations : int
         SLSQP iterations per start.
     margin_deg, rate_limit, acceleration_limit
