@@ -160,6 +160,8 @@ def test_design_stays_within_limits_at_a_dense_sampling(machine, design):
 
 def test_design_lowers_the_condition_number(machine, design):
     assert design.condition < design.condition_start
+    # the multi-sine inside the limits is one of the starts: the best feasible point beats it
+    assert design.condition < design.condition_multisine
     # cond recomputed from the sampled cycle, not from the optimiser's linear maps
     samples = 30
     t = np.arange(samples) / (samples * design.base_frequency_hz)

@@ -33,6 +33,8 @@ def _summary(machine, exc) -> dict:
         "condition": exc.condition,
         "condition_start": exc.condition_start,
         "condition_naive": exc.condition_naive,
+        "naive_limit_ratio": exc.naive_limit_ratio,
+        "condition_multisine": exc.condition_multisine,
         "condition_dense": exc.condition_dense,
         "within_limits": exc.within_limits,
         "pressure_ratio": exc.pressure_ratio,
@@ -63,7 +65,8 @@ def _summary(machine, exc) -> dict:
                   "peak_rate": "deg/s", "acceleration_limit": "deg/s^2",
                   "peak_acceleration": "deg/s^2", "base_frequency": "Hz", "duration": "s",
                   "seconds": "s", "pressure_ratio": "1 (highest pressure / relief)",
-                  "pump_flow_share": "1 (peak flow / pump flow)"},
+                  "pump_flow_share": "1 (peak flow / pump flow)",
+                  "naive_limit_ratio": "1 (peak rate or acceleration / limit)"},
     }  # fmt: skip
 
 
@@ -95,7 +98,9 @@ def _print(machine, out, path):
     print(
         f"cond(Y_b) = {out['condition']:.4g} at the optimiser's samples "
         f"({out['condition_dense']:.4g} over the whole cycle); start guess {out['condition_start']:.4g}, "
-        f"naive multi-sine of the same amplitude {out['condition_naive']:.4g}"
+        f"naive multi-sine of the same amplitude {out['condition_naive']:.4g} (its peak rate or "
+        f"acceleration {out['naive_limit_ratio']:.3g} x the limit; scaled into the limits "
+        f"{out['condition_multisine']:.4g})"
     )
     print(
         f"{out['harmonics']} harmonics of {out['base_frequency']} Hz, {out['periods']} periods "

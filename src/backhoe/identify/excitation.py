@@ -107,6 +107,12 @@ class Excitation:
     condition_naive : float
         cond(Y_b) of a naive multi-sine (Schroeder phases, every harmonic equal, joints shifted
         in phase) with the same start pose and joint excursions [-].
+    naive_limit_ratio : float
+        The naive multi-sine's largest |qd| / rate limit or |qdd| / acceleration limit over the
+        joints [-]: above 1, it breaks a limit the design keeps.
+    condition_multisine : float
+        cond(Y_b) of the same multi-sine about the middle of the range, scaled per joint into
+        the limits (the first start) [-].
     condition_dense : float
         cond(Y_b) over the whole cycle sampled at `dense_dt` [-].
     limits : ExcitationLimits
@@ -146,6 +152,8 @@ class Excitation:
     condition: float
     condition_start: float
     condition_naive: float
+    naive_limit_ratio: float
+    condition_multisine: float
     condition_dense: float
     limits: ExcitationLimits
     ranges: np.ndarray
@@ -388,6 +396,12 @@ def _naive(series: _Series, start, amplitude):
     return x
 
 
+def _limit_ratio(series: _Series, x, lim: ExcitationLimits) -> float:
+    """Largest |qd| / rate limit or |qdd| / acceleration limit at the series' times."""
+    _, qd, qdd = series.states(x)
+    return float(max((np.abs(qd) / lim.rate).max(), (np.abs(qdd) / lim.acceleration).max()))
+
+
 def _scaled_inside(x, d, G, h, series: _Series):
     """x + 0.9 s_j d_j per joint j, s_j the step to joint j's nearest constraint (each row of
     G x <= h holds one joint only, so the joints scale independently)."""
@@ -532,6 +546,8 @@ def design_excitation(
     exc = Excitation(
         start=start, a=a, b=b, base_frequency_hz=f, periods=periods,
         condition=cond(x), condition_start=cond(x0), condition_naive=cond(x_naive),
+        naive_limit_ratio=_limit_ratio(con_series, x_naive, lim),
+        condition_multisine=cond(next(_starts(None, con_series, G, h, lim, 0))),
         condition_dense=math.nan, limits=lim, ranges=np.zeros((machine.n, 2)),
         peak_rate=np.zeros(machine.n), peak_acceleration=np.zeros(machine.n),
         within_limits=False, pressure_ratio=None, pump_flow_share=None,
