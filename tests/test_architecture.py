@@ -55,6 +55,7 @@ DEFERRED = {
     "backhoe.sim.kernel.codegen": "imports numba (0.8 s); only a run on the compiled kernel needs it",
     "scipy.interpolate": "0.6 s to import; only the continuous-controller reference needs it",
     "scipy.optimize": "0.4-0.6 s to import; only the ratings' pose search needs it",
+    "scipy.signal": "1-2 s to import (2.3 s measured after backhoe); only the identification's filters need it",
     "pyarrow": "optional dependency (extra 'parquet'); only a sweep written to .parquet needs it",
     "pyarrow.parquet": "as pyarrow",
     "cvxpy": "optional dependency (extra 'identify'); 1-2 s to import; only the physically consistent fit needs it",
