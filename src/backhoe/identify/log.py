@@ -363,6 +363,7 @@ def _read_csv(path, source: str, wanted: list[str]) -> dict[str, np.ndarray]:
     first, _, _ = text.partition("\n")
     header = [c.strip() for c in next(csv.reader([first]), [])]
     index = _index(header, wanted, source)
+    _check_row_lengths(text, len(header), source)
     cols = [index[c] for c in wanted]
     try:
         with np.errstate(all="ignore"):
@@ -373,6 +374,20 @@ def _read_csv(path, source: str, wanted: list[str]) -> dict[str, np.ndarray]:
         _raise_bad_cell(text, header, wanted, index, source)
         raise  # pragma: no cover - _raise_bad_cell always raises
     return {c: np.ascontiguousarray(arr[:, k]) for k, c in enumerate(wanted)}
+
+
+def _check_row_lengths(text: str, cells: int, source: str) -> None:
+    """Every non-blank row has the header's number of cells (a short or long row is a torn
+    log, whichever columns it touches)."""
+    if '"' in text:  # quoted cells may hold commas: count them the csv module's way
+        rows = ((r.line_num, len(row)) for r in [csv.reader(io.StringIO(text))] for row in r if row)
+    else:
+        rows = (
+            (k + 1, line.count(",") + 1) for k, line in enumerate(text.splitlines()) if line.strip()
+        )
+    for line, count in rows:
+        if count != cells:
+            raise InputError(f"{source}: line {line} has {count} cells; the header has {cells}")
 
 
 def _index(header: list[str], wanted: list[str], source: str) -> dict[str, int]:
