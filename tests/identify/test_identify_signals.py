@@ -1,0 +1,134 @@
+"""Filtering and differentiation of logs: the zero-phase low-pass on both sides of tau = Y pi,
+five-point derivatives, the default cut-off and the edges dropped."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from backhoe.errors import InputError
+from backhoe.identify import signals as G
+from backhoe.identify.log import MachineLog
+
+FS = 100.0  # Hz
+
+
+def _log(t, q, tau=None, force=None):
+    q = q.reshape(t.size, -1)
+    tau = np.zeros_like(q) if tau is None else tau.reshape(t.size, -1)
+    names = ("boom", "arm", "bucket")[: q.shape[1]]
+    return MachineLog(t, q, tau, "torques", None, force, None, names, "test")
+
+
+def _sine(f0, duration=40.0, phase=0.3):
+    t = np.arange(0, duration, 1 / FS)
+    w = 2 * math.pi * f0
+    return t, w, np.sin(w * t + phase), w * np.cos(w * t + phase), -(w**2) * np.sin(w * t + phase)
+
+
+def test_sinusoid_noise_free_within_the_stated_error():
+    """A 0.5 Hz sine at 100 Hz, cut-off 2.5 Hz (f_c = 5 f_0): interior gain error about 5^-8 = 2.6e-6
+    (Butterworth, order 4 each way; exactly the bilinear transform's), the kept edges within 1e-4 (module docstring); in units of
+    each signal's amplitude."""
+    t, w, q, qd, qdd = _sine(0.5)
+    F = G.filter_log(_log(t, q), cutoff=2.5)
+    assert F.edge == math.ceil(3 * FS / 2.5) == 120
+    keep = slice(F.edge, t.size - F.edge)
+    np.testing.assert_array_equal(F.t, t[keep])
+    # the digital Butterworth (bilinear transform, cut-off prewarped): |H|^2 at f_0
+    gain = 1 / (1 + (math.tan(math.pi * 0.5 / FS) / math.tan(math.pi * 2.5 / FS)) ** 8)
+    mid = slice(t.size // 2 - 200, t.size // 2 + 200)
+    assert np.max(np.abs(G.lowpass(q, FS, 2.5)[mid] - gain * q[mid])) < 1e-9
+    assert np.max(np.abs(F.q[:, 0] - q[keep])) < 1e-4
+    assert np.max(np.abs(F.qd[:, 0] - qd[keep])) / w < 1e-4
+    assert np.max(np.abs(F.qdd[:, 0] - qdd[keep])) / w**2 < 1e-4
+
+
+def test_sinusoid_with_encoder_noise():
+    """1e-4 rad white noise: after the 2.5 Hz filter the qdd noise is about
+    sigma (2 pi)^2 sqrt(f_c^5 / (5 fs / 2)) = 2.5e-3 rad/s^2 (the noise power times w^4 over
+    the pass band); the error stays within 6 times that, far below the 9.9 rad/s^2 amplitude."""
+    t, w, q, qd, qdd = _sine(0.5)
+    rng = np.random.default_rng(11)
+    F = G.filter_log(_log(t, q + rng.normal(0, 1e-4, t.size)), cutoff=2.5)
+    keep = slice(F.edge, t.size - F.edge)
+    sigma = 1e-4 * (2 * math.pi) ** 2 * math.sqrt(2.5**5 / (5 * FS / 2))
+    err = F.qdd[:, 0] - qdd[keep]
+    assert np.std(err) < 2 * sigma and np.max(np.abs(err)) < 6 * sigma
+
+
+def test_five_point_stencils_are_exact_on_quartics():
+    """The stencils' truncation error starts at the fifth (qd) and sixth (qdd) derivative, so a
+    quartic is differentiated exactly (to rounding)."""
+    h = 0.01
+    t = np.arange(0, 1, h)
+    p = np.polynomial.Polynomial([0.3, -1.0, 2.0, 0.5, -0.7])
+    qd, qdd = G.derivatives(p(t), h)
+    assert np.all(np.isnan(qd[:2])) and np.all(np.isnan(qdd[-2:]))
+    np.testing.assert_allclose(qd[2:-2], p.deriv(1)(t[2:-2]), atol=1e-10)
+    np.testing.assert_allclose(qdd[2:-2], p.deriv(2)(t[2:-2]), atol=1e-8)
+
+
+def test_same_filter_on_both_sides():
+    """Gautier's rule: torques that are a fixed linear map of the angles stay that map after
+    filtering (the same linear filter on both sides)."""
+    t, _, q, _, _ = _sine(0.3, duration=20)
+    rng = np.random.default_rng(2)
+    Q = np.column_stack([q, np.cos(2 * math.pi * 0.7 * t), q**2]) + rng.normal(0, 1e-3, (t.size, 3))
+    A = rng.normal(0, 1e3, (3, 3))
+    force = Q @ rng.normal(0, 1.0, (3, 3))
+    F = G.filter_log(_log(t, Q, tau=Q @ A.T, force=force), cutoff=3.0)
+    np.testing.assert_allclose(F.tau, F.q @ A.T, rtol=1e-10, atol=1e-9)
+    assert F.force.shape == F.q.shape
+
+
+def test_default_cutoff_from_the_bandwidth():
+    """Two sines at 0.4 and 0.8 Hz: the bandwidth is 0.8 Hz within the spectrum's resolution
+    1 / T = 0.025 Hz (and the Hann window's main lobe, 2 bins), the cut-off 5 times it."""
+    t = np.arange(0, 40, 1 / FS)
+    q = np.column_stack([np.sin(2 * math.pi * 0.4 * t), 0.5 * np.sin(2 * math.pi * 0.8 * t + 1)])
+    F = G.filter_log(_log(t, q))
+    assert F.bandwidth == pytest.approx(0.8, abs=0.05)
+    assert F.cutoff == pytest.approx(5 * F.bandwidth)
+    # a log that barely samples its motion: the cut-off is capped below Nyquist
+    fast = np.sin(2 * math.pi * 20 * t)
+    fc, fb = G.default_cutoff(fast[:, None], FS)
+    assert fc == G.NYQUIST_SHARE * FS / 2 and fb == pytest.approx(20, abs=0.1)
+
+
+def test_decimation():
+    t, _, q, _, _ = _sine(0.2, duration=30)
+    F1 = G.filter_log(_log(t, q), cutoff=1.0)
+    F4 = G.filter_log(_log(t, q), cutoff=1.0, decimate=4)
+    np.testing.assert_array_equal(F4.q, F1.q[::4])
+    with pytest.raises(InputError) as err:
+        G.filter_log(_log(t, q), cutoff=20.0, decimate=4)
+    assert "alias" in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        ({"cutoff": 0.0}, "`cutoff` = 0.0 Hz; expected 0 < cutoff < fs / 2"),
+        ({"cutoff": 60.0}, "`cutoff` = 60.0 Hz"),
+        ({"cutoff": float("nan")}, "`cutoff`"),
+        ({"cutoff": 1.0, "order": 0}, "`order` must be an integer from 1 to 8"),
+        ({"cutoff": 1.0, "decimate": 0}, "`decimate` must be an integer >= 1"),
+        ({"cutoff": 0.05}, "samples; the filter drops"),
+    ],
+)
+def test_bad_settings(kwargs, words):
+    t, _, q, _, _ = _sine(0.5, duration=10)
+    with pytest.raises(InputError) as err:
+        G.filter_log(_log(t, q), **kwargs)
+    msg = str(err.value)
+    assert words in msg and "\n" not in msg
+
+
+def test_still_angles_have_no_bandwidth():
+    t = np.arange(0, 5, 1 / FS)
+    with pytest.raises(InputError) as err:
+        G.filter_log(_log(t, np.full(t.size, 0.3)))
+    assert "do not move" in str(err.value)
