@@ -391,3 +391,13 @@ def test_log_from_simulation_duck_typed(cycles, n, tmp_path):
     assert _rel(log.tau, tau) < 1e-12
     with pytest.raises(BackhoeError):
         S.log_from_simulation(run, tmp_path / "x.csv")
+
+
+def test_log_from_a_simulated_run(mini, tmp_path):
+    """A closed-loop, torque-driven run of the work cycle: its log reads back to the run's
+    angles and actuator torques (the cylinder forces split into chambers and recombined)."""
+    run = backhoe.simulate(mini, "work-cycle", duration=2.0)
+    path = S.log_from_simulation(run, tmp_path / "run.csv", machine=mini)
+    log = L.read_log(path, mini)
+    np.testing.assert_array_equal(log.q, run.q)
+    assert _rel(log.tau, run.tau) < 1e-12

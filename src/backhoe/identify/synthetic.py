@@ -242,8 +242,10 @@ def log_from_simulation(
     ----------
     result : SimulationResult (duck-typed: t, q, tau, cylinder_force, pressure)
         One rollout of :func:`backhoe.simulate`. A hydraulic run's chamber pressures are written
-        as they are; a torque-driven run's cylinder forces are split into chamber pressures with
-        the return chamber at `back_pressure`.
+        as they are (so the torques read back carry the cylinder friction, as a real machine's
+        pressure transducers do: the run's own ``tau`` is after that friction); a torque-driven
+        run's cylinder forces are split into chamber pressures with the return chamber at
+        `back_pressure` (and read back as the run's ``tau``).
     path : str or Path
         ``.csv`` or ``.parquet``.
     machine : Machine
