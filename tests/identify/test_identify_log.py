@@ -14,6 +14,7 @@ from backhoe.errors import BackhoeError, InputError
 from backhoe.identify import log as L
 from backhoe.identify import synthetic as S
 from backhoe.identify import torques as T
+from backhoe.identify.parameters import standard_parameters
 
 CYL = ("boom", "arm", "bucket")
 
@@ -330,11 +331,19 @@ def test_bad_parquet(cycles, tmp_path):
 # --- synthetic logs and perturbed machines ---------------------------------------------------
 
 
-def test_plant_eps_matches():
-    """The plant's Coulomb smoothing is the synthetic logs' (identify may not import sim)."""
-    from backhoe.sim.plant import COULOMB_EPS
-
-    assert S.JOINT_COULOMB_EPS == COULOMB_EPS
+@pytest.mark.parametrize("kind", ["joint", "cylinder"])
+def test_friction_is_the_regressors(cycles, kind):
+    """The synthetic logs' friction torque is the regressor's friction columns times the
+    machine's friction parameters (one model on both sides of the fit)."""
+    m, tr = cycles[4]
+    p = S.perturbed_machine(m, friction=0.3, seed=2)
+    p = p.replace(friction_viscous=np.array([900.0, 500, 300, 100]),
+                  friction_coulomb=np.array([400.0, 200, 150, 50]))  # fmt: skip
+    fr = S.machine_friction(p, kind)
+    k = 2 * (p.n if kind == "joint" else 3)
+    Y = backhoe.regressor(p, tr.q, tr.qd, tr.qdd, friction=kind)[..., -k:]
+    pi = standard_parameters(p, friction=kind)[-k:]
+    assert _rel(fr.torque(p, tr.q, tr.qd), Y @ pi) < 1e-12
 
 
 @pytest.mark.parametrize("n", [3, 4])
@@ -349,6 +358,9 @@ def test_perturbed_machine_is_physical(cycles, n):
         assert ev[0] > 0 and ev[0] + ev[1] >= ev[2]
     again = S.perturbed_machine(m, mass=0.3, com=0.05, inertia=0.3, seed=7)
     np.testing.assert_array_equal(again.mass, p.mass)
+    ratio = [(a.viscous / b.viscous, a.coulomb / b.coulomb)
+             for a, b in zip(p.circuit.chambers, m.circuit.chambers, strict=True)]  # fmt: skip
+    assert np.all((np.array(ratio) >= 0.7) & (np.array(ratio) <= 1.3))
     assert _rel(backhoe.inverse_dynamics(p, tr.q, tr.qd, tr.qdd),
                 backhoe.inverse_dynamics(m, tr.q, tr.qd, tr.qdd)) > 1e-2  # fmt: skip
     with pytest.raises(InputError):

@@ -27,26 +27,22 @@ import numpy as np
 from backhoe.dynamics.api import inverse_dynamics
 from backhoe.errors import InputError, short_repr
 from backhoe.hydraulics.api import cylinder_forces, cylinder_jacobian, cylinder_lengths
+from backhoe.identify.parameters import machine_with_parameters, standard_parameters
 from backhoe.identify.torques import chamber_pressures, cylinder_force_from_pressures, joint_torques
+from backhoe.model.friction import COULOMB_EPS, CYLINDER_COULOMB_EPS
 from backhoe.model.hydraulics import CYLINDER_NAMES
 
 __all__ = [
     "Friction",
-    "joint_friction",
+    "machine_friction",
     "SyntheticLog",
     "synthetic_log",
     "log_from_simulation",
     "perturbed_machine",
     "write_columns",
     "DEFAULT_BACK_PRESSURE",
-    "JOINT_COULOMB_EPS",
-    "CYLINDER_COULOMB_EPS",
 ]
 
-# the plant's smoothing of the Coulomb sign, tanh(qd / eps) (backhoe.sim.plant.COULOMB_EPS; a
-# test checks they agree, since identify may not import sim)
-JOINT_COULOMB_EPS = 1e-3  # rad/s
-CYLINDER_COULOMB_EPS = 1e-3  # m/s, the same smoothing on the rod speed
 # return-line back pressure of a mobile valve's tank port, a few bar; 5 bar is a pick
 DEFAULT_BACK_PRESSURE = 5e5  # Pa gauge
 
@@ -57,7 +53,9 @@ class Friction:
 
     kind="joint": tau_f = fv qd + fc tanh(qd / eps), viscous (n,) [N m s/rad], coulomb (n,)
     [N m], eps [rad/s]. kind="cylinder": tau_f = (ds/dq)^T (fv sd + fc tanh(sd / eps)) with
-    sd = (ds/dq) qd, viscous (3,) [N s/m], coulomb (3,) [N], eps [m/s].
+    sd = (ds/dq) qd, viscous (3,) [N s/m], coulomb (3,) [N], eps [m/s]. With the eps of
+    :mod:`backhoe.model.friction` these are the plant's laws and the regressor's columns
+    (:func:`machine_friction`).
     """
 
     kind: str
@@ -77,9 +75,13 @@ class Friction:
         raise InputError(f"friction `kind` = {self.kind!r}; expected 'joint' or 'cylinder'")
 
 
-def joint_friction(machine) -> Friction:
-    """The machine file's joint friction (friction_viscous, friction_coulomb), as the plant's."""
-    return Friction("joint", machine.friction_viscous, machine.friction_coulomb, JOINT_COULOMB_EPS)
+def machine_friction(machine, kind: str = "cylinder") -> Friction:
+    """The machine file's friction as the regressor models it: kind="joint" the links'
+    friction_viscous / friction_coulomb, kind="cylinder" the circuit chambers' viscous and
+    Coulomb friction (without the Stribeck excess; :mod:`backhoe.identify.parameters`)."""
+    values = standard_parameters(machine, friction=kind)[10 * machine.n :]
+    eps = COULOMB_EPS if kind == "joint" else CYLINDER_COULOMB_EPS
+    return Friction(kind, values[0::2].copy(), values[1::2].copy(), eps)
 
 
 @dataclass(frozen=True)
@@ -290,7 +292,8 @@ def perturbed_machine(
     vector uniform in a disc of radius `com` [m] in the link frame's x-y plane; the inertia
     about the centre of mass times (1 + u), u in [-inertia, inertia] (a positive factor keeps
     it positive definite and within the triangle inequality); per joint the file's viscous and
-    Coulomb friction times (1 + u), u in [-friction, friction] (zero stays zero).
+    Coulomb friction times (1 + u), u in [-friction, friction] (zero stays zero), and so the
+    circuit chambers' (cylinder) viscous and Coulomb friction when the machine has a circuit.
 
     Parameters
     ----------
@@ -324,7 +327,7 @@ def perturbed_machine(
 
     angle, radius = rng.uniform(0, 2 * np.pi, n), com * np.sqrt(rng.uniform(0, 1, n))
     shift = np.column_stack([radius * np.cos(angle), radius * np.sin(angle), np.zeros(n)])
-    return machine.replace(
+    out = machine.replace(
         name=f"{machine.name} (perturbed, seed {seed})",
         mass=machine.mass * factor(mass),
         com=machine.com + shift,
@@ -332,3 +335,8 @@ def perturbed_machine(
         friction_viscous=machine.friction_viscous * factor(friction),
         friction_coulomb=machine.friction_coulomb * factor(friction),
     )
+    if machine.circuit is None:
+        return out
+    pi = standard_parameters(out, friction="cylinder")
+    pi[10 * n :] *= 1 + rng.uniform(-friction, friction, 6)
+    return machine_with_parameters(out, pi, friction="cylinder")
