@@ -71,17 +71,48 @@ def test_five_point_stencils_are_exact_on_quartics():
     np.testing.assert_allclose(qdd[2:-2], p.deriv(2)(t[2:-2]), atol=1e-8)
 
 
-def test_same_filter_on_both_sides():
-    """Gautier's rule: torques that are a fixed linear map of the angles stay that map after
-    filtering (the same linear filter on both sides)."""
-    t, _, q, _, _ = _sine(0.3, duration=20)
-    rng = np.random.default_rng(2)
-    Q = np.column_stack([q, np.cos(2 * math.pi * 0.7 * t), q**2]) + rng.normal(0, 1e-3, (t.size, 3))
-    A = rng.normal(0, 1e3, (3, 3))
-    force = Q @ rng.normal(0, 1.0, (3, 3))
-    F = G.filter_log(_log(t, Q, tau=Q @ A.T, force=force), cutoff=3.0)
-    np.testing.assert_allclose(F.tau, F.q @ A.T, rtol=1e-10, atol=1e-9)
-    assert F.force.shape == F.q.shape
+def _spring_log():
+    """A 1-joint mass-spring-damper-Coulomb 'machine' on a two-tone motion: tau = Y pi with
+    Y = [qdd, qd, q, tanh(qd / eps)] exactly (analytic derivatives)."""
+    t = np.arange(0, 40, 1 / FS)
+    w1, w2 = 2 * math.pi * 0.3, 2 * math.pi * 0.7
+    q = np.sin(w1 * t) + 0.3 * np.cos(w2 * t)
+    qd = w1 * np.cos(w1 * t) - 0.3 * w2 * np.sin(w2 * t)
+    qdd = -(w1**2) * np.sin(w1 * t) - 0.3 * w2**2 * np.cos(w2 * t)
+    pi = np.array([40.0, 15.0, 900.0, 120.0])  # kg m^2, N m s/rad, N m/rad, N m
+
+    def Y(q, qd, qdd):
+        return np.stack([qdd, qd, q, np.tanh(qd / 1e-3)], axis=-1)
+
+    tau = Y(q, qd, qdd) @ pi
+    return _log(t, q, tau=tau[:, 0] if tau.ndim == 2 else tau), Y, pi
+
+
+def test_parallel_filtering_keeps_tau_equal_y_pi():
+    """Y of the filtered motion, filtered like tau, still satisfies tau = Y pi (to the filter's
+    and the stencils' small errors: 4.6e-7 of the torque measured, 1e-5 asserted); Y not
+    filtered leaves the Coulomb switch's error, 1000 times larger (why parallel filtering)."""
+    log, Y, pi = _spring_log()
+    F = G.filter_log(log, cutoff=3.0, regressor=Y)
+    assert F.edge == 2 * math.ceil(3 * FS / 3.0)
+    scale = np.max(np.abs(F.tau))
+    parallel = np.max(np.abs(F.Y @ pi - F.tau))
+    assert parallel < 1e-5 * scale
+    unfiltered = np.max(np.abs(Y(F.q, F.qd, F.qdd) @ pi - F.tau))
+    assert unfiltered > 1000 * parallel
+    beta, *_ = np.linalg.lstsq(F.Y.reshape(-1, 4), F.tau.reshape(-1), rcond=None)
+    np.testing.assert_allclose(beta, pi, rtol=1e-5)
+
+
+def test_same_filter_on_every_torque_side_array():
+    """tau, the forces and Y go through the same filter: a linear map survives it exactly."""
+    log, Y, pi = _spring_log()
+    force = np.column_stack([log.tau[:, 0], -2 * log.tau[:, 0], log.q[:, 0]])
+    F = G.filter_log(MachineLog(log.t, log.q, log.tau, "forces", None, force, None, ("boom",), ""),
+                     cutoff=3.0, regressor=Y)  # fmt: skip
+    np.testing.assert_allclose(F.force[:, 0], F.tau[:, 0], rtol=1e-13)
+    np.testing.assert_allclose(F.force[:, 1], -2 * F.tau[:, 0], rtol=1e-13)
+    assert F.Y.shape == (F.t.size, 1, 4) and F.tau.shape == (F.t.size, 1)
 
 
 def test_default_cutoff_from_the_bandwidth():

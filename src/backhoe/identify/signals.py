@@ -6,6 +6,16 @@ The angles and the torques go through the SAME filter (a Butterworth low-pass of
 and the filter's small gain error at the motion's frequencies cancels in the fit (Gautier's
 parallel filtering: M. Gautier, "Dynamic identification of robots with power model", ICRA 1997).
 
+Parallel filtering: the regressor Y(q, qd, qdd) is not linear in the angles (the Coulomb
+columns tanh(v / eps) switch within milliseconds at a reversal, the inertia terms are products),
+so Y of the filtered angles is not the filtered Y, and fitting it against filtered torques
+leaves a bias. ``filter_log(..., regressor=...)`` therefore passes Y (of the filtered angles
+and their derivatives) through the same low-pass as tau, so both sides of tau = Y pi see the
+same filter. Measured on a smooth 60 s Fourier motion of the perturbed mini-backhoe with
+cylinder friction, noise-free, f_c = 1.58 Hz: per-joint residual RMS 38, 17, 5 N m (tau only
+filtered) against 0.003, 0.0007, 0.0004 N m (parallel), base parameters within 1e-5 of the
+largest.
+
 Cut-off rule (the default): f_c = :data:`CUTOFF_FACTOR` x f_b, where the excitation bandwidth
 f_b is the lowest frequency below which :data:`BANDWIDTH_SHARE` of the angles' power lies
 (summed over the joints, after removing the line between the first and last samples and a Hann
@@ -21,12 +31,16 @@ Edges: the filter pads each end with an odd extension :data:`EDGE_PERIODS` cut-o
 long, and the first and last ``ceil(EDGE_PERIODS fs / f_c)`` samples (at least 2, for the
 stencil) are dropped: there the filter's start-up transient remains. On a sinusoid at f_c / 5
 the kept qdd is within 1e-4 of its amplitude (tests/identify/test_identify_signals.py).
+With a regressor (parallel filtering) twice as many are dropped: Y's inputs carry the angle
+filter's transient, which Y's own filter spreads as far again (measured: tau - Y pi on a
+spring-damper-Coulomb joint is within 2e-4 of the torque at 3 periods, 5e-7 at 6).
 Decimation (optional) keeps every k-th kept sample and needs f_c <= fs / (2 k).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,7 +73,8 @@ class Filtered:
     """A log filtered, differentiated and trimmed: M samples kept of N.
 
     t : (M,) [s]; q, qd, qdd : (M, n) [rad, rad/s, rad/s^2]; tau : (M, n) [N m], filtered as q;
-    force : (M, 3) [N] or None, filtered as q; cutoff [Hz]; bandwidth [Hz] (the estimate, NaN
+    force : (M, 3) [N] or None, filtered as q; Y : (M, n, p) or None, the regressor of the
+    filtered angles filtered once more like tau (with ``regressor=``); cutoff [Hz]; bandwidth [Hz] (the estimate, NaN
     when the cut-off was given); fs [Hz] of the log; order; edge: samples dropped at each end;
     decimate: every k-th kept sample; joint_names.
     """
@@ -70,6 +85,7 @@ class Filtered:
     qdd: np.ndarray
     tau: np.ndarray
     force: np.ndarray | None
+    Y: np.ndarray | None
     cutoff: float
     bandwidth: float
     fs: float
@@ -128,7 +144,12 @@ def derivatives(q, h: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def filter_log(
-    log, *, cutoff: float | None = None, order: int = ORDER, decimate: int = 1
+    log,
+    *,
+    cutoff: float | None = None,
+    order: int = ORDER,
+    decimate: int = 1,
+    regressor: Callable | None = None,
 ) -> Filtered:
     """Filter a :class:`~backhoe.identify.log.MachineLog`'s angles and torques alike, differentiate
     the angles and drop the edges (module docstring).
@@ -143,6 +164,9 @@ def filter_log(
         Butterworth order of each pass, 1 to 8.
     decimate : int
         Keep every k-th sample after trimming (k >= 1); needs f_c <= fs / (2 k).
+    regressor : callable or None
+        ``regressor(q, qd, qdd) -> Y`` (M, n, p) of the filtered angles and their derivatives;
+        given, Y is filtered like tau (parallel filtering, module docstring) and returned.
 
     Returns
     -------
@@ -151,10 +175,7 @@ def filter_log(
     """
     h = log.dt
     fs = 1.0 / h
-    if not (isinstance(order, int) and not isinstance(order, bool) and 1 <= order <= 8):
-        raise InputError(f"`order` must be an integer from 1 to 8; got {short_repr(order)}")
-    if not (isinstance(decimate, int) and not isinstance(decimate, bool) and decimate >= 1):
-        raise InputError(f"`decimate` must be an integer >= 1; got {short_repr(decimate)}")
+    _check_settings(order, decimate)
     bandwidth = math.nan
     if cutoff is None:
         cutoff, bandwidth = default_cutoff(log.q, fs)
@@ -162,9 +183,12 @@ def filter_log(
     if cutoff > fs / (2 * decimate):
         raise InputError(
             f"`decimate` = {decimate}: the kept rate {fs / decimate:.6g} Hz would alias the "
-            f"cut-off {cutoff:.6g} Hz; expected cutoff <= fs / (2 decimate) = {fs / (2 * decimate):.6g} Hz"
+            f"cut-off {cutoff:.6g} Hz; expected cutoff <= fs / (2 decimate) = "
+            f"{fs / (2 * decimate):.6g} Hz"
         )
-    edge = max(2, math.ceil(EDGE_PERIODS * fs / cutoff))
+    # Y's inputs carry the angle filter's start-up transient, which Y's own filter smears
+    # over as long again: twice the edge with a regressor
+    edge = max(2, math.ceil(EDGE_PERIODS * fs / cutoff)) * (1 if regressor is None else 2)
     N = log.t.size
     if N - 2 * edge < 1:
         raise InputError(
@@ -173,15 +197,30 @@ def filter_log(
         )
     q = lowpass(log.q, fs, cutoff, order=order)
     qd, qdd = derivatives(q, h)
-    tau = lowpass(log.tau, fs, cutoff, order=order)
-    force = None if log.force is None else lowpass(log.force, fs, cutoff, order=order)
+    inner = slice(2, N - 2)  # where the stencil reaches: both sides are filtered over these rows
+    tau = lowpass(log.tau[inner], fs, cutoff, order=order)
+    force = None if log.force is None else lowpass(log.force[inner], fs, cutoff, order=order)
+    Y = None
+    if regressor is not None:
+        Y = lowpass(regressor(q[inner], qd[inner], qdd[inner]), fs, cutoff, order=order)
     keep = slice(edge, N - edge, decimate)
+    kept = slice(edge - 2, N - edge - 2, decimate)  # the same samples in the inner rows
+
+    def cut(x, rows):
+        return None if x is None else x[rows]
+
     return Filtered(
-        t=log.t[keep], q=q[keep], qd=qd[keep], qdd=qdd[keep], tau=tau[keep],
-        force=None if force is None else force[keep], cutoff=float(cutoff),
-        bandwidth=bandwidth, fs=fs, order=order, edge=edge, decimate=decimate,
-        joint_names=tuple(log.joint_names),
+        t=log.t[keep], q=q[keep], qd=qd[keep], qdd=qdd[keep], tau=tau[kept],
+        force=cut(force, kept), Y=cut(Y, kept), cutoff=float(cutoff), bandwidth=bandwidth,
+        fs=fs, order=order, edge=edge, decimate=decimate, joint_names=tuple(log.joint_names),
     )  # fmt: skip
+
+
+def _check_settings(order, decimate) -> None:
+    if not (isinstance(order, int) and not isinstance(order, bool) and 1 <= order <= 8):
+        raise InputError(f"`order` must be an integer from 1 to 8; got {short_repr(order)}")
+    if not (isinstance(decimate, int) and not isinstance(decimate, bool) and decimate >= 1):
+        raise InputError(f"`decimate` must be an integer >= 1; got {short_repr(decimate)}")
 
 
 def _check_cutoff(cutoff, fs: float) -> None:
