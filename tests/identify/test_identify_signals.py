@@ -33,7 +33,7 @@ def test_sinusoid_noise_free_within_the_stated_error():
     (Butterworth, order 4 each way; exactly the bilinear transform's), the kept edges within 1e-4 (module docstring); in units of
     each signal's amplitude."""
     t, w, q, qd, qdd = _sine(0.5)
-    F = G.filter_log(_log(t, q), cutoff=2.5)
+    F = G.filter_log(_log(t, q), cutoff=2.5, decimate=1)
     assert F.edge == math.ceil(3 * FS / 2.5) == 120
     keep = slice(F.edge, t.size - F.edge)
     np.testing.assert_array_equal(F.t, t[keep])
@@ -52,7 +52,7 @@ def test_sinusoid_with_encoder_noise():
     the pass band); the error stays within 6 times that, far below the 9.9 rad/s^2 amplitude."""
     t, w, q, qd, qdd = _sine(0.5)
     rng = np.random.default_rng(11)
-    F = G.filter_log(_log(t, q + rng.normal(0, 1e-4, t.size)), cutoff=2.5)
+    F = G.filter_log(_log(t, q + rng.normal(0, 1e-4, t.size)), cutoff=2.5, decimate=1)
     keep = slice(F.edge, t.size - F.edge)
     sigma = 1e-4 * (2 * math.pi) ** 2 * math.sqrt(2.5**5 / (5 * FS / 2))
     err = F.qdd[:, 0] - qdd[keep]
@@ -93,7 +93,7 @@ def test_parallel_filtering_keeps_tau_equal_y_pi():
     and the stencils' small errors: 4.6e-7 of the torque measured, 1e-5 asserted); Y not
     filtered leaves the Coulomb switch's error, 1000 times larger (why parallel filtering)."""
     log, Y, pi = _spring_log()
-    F = G.filter_log(log, cutoff=3.0, regressor=Y)
+    F = G.filter_log(log, cutoff=3.0, regressor=Y, decimate=1)
     assert F.edge == 2 * math.ceil(3 * FS / 3.0)
     scale = np.max(np.abs(F.tau))
     parallel = np.max(np.abs(F.Y @ pi - F.tau))
@@ -109,7 +109,7 @@ def test_same_filter_on_every_torque_side_array():
     log, Y, pi = _spring_log()
     force = np.column_stack([log.tau[:, 0], -2 * log.tau[:, 0], log.q[:, 0]])
     F = G.filter_log(MachineLog(log.t, log.q, log.tau, "forces", None, force, None, ("boom",), ""),
-                     cutoff=3.0, regressor=Y)  # fmt: skip
+                     cutoff=3.0, regressor=Y, decimate=1)  # fmt: skip
     np.testing.assert_allclose(F.force[:, 0], F.tau[:, 0], rtol=1e-13)
     np.testing.assert_allclose(F.force[:, 1], -2 * F.tau[:, 0], rtol=1e-13)
     assert F.Y.shape == (F.t.size, 1, 4) and F.tau.shape == (F.t.size, 1)
@@ -130,10 +130,15 @@ def test_default_cutoff_from_the_bandwidth():
 
 
 def test_decimation():
+    """Every k-th kept sample; by default the largest k that keeps f_c below the new Nyquist
+    frequency: floor(100 Hz / (2 x 1 Hz)) = 50."""
     t, _, q, _, _ = _sine(0.2, duration=30)
-    F1 = G.filter_log(_log(t, q), cutoff=1.0)
+    F1 = G.filter_log(_log(t, q), cutoff=1.0, decimate=1)
     F4 = G.filter_log(_log(t, q), cutoff=1.0, decimate=4)
     np.testing.assert_array_equal(F4.q, F1.q[::4])
+    auto = G.filter_log(_log(t, q), cutoff=1.0)
+    assert auto.decimate == 50
+    np.testing.assert_array_equal(auto.t, F1.t[::50])
     with pytest.raises(InputError) as err:
         G.filter_log(_log(t, q), cutoff=20.0, decimate=4)
     assert "alias" in str(err.value)

@@ -34,7 +34,13 @@ the kept qdd is within 1e-4 of its amplitude (tests/identify/test_identify_signa
 With a regressor (parallel filtering) twice as many are dropped: Y's inputs carry the angle
 filter's transient, which Y's own filter spreads as far again (measured: tau - Y pi on a
 spring-damper-Coulomb joint is within 2e-4 of the torque at 3 periods, 5e-7 at 6).
-Decimation (optional) keeps every k-th kept sample and needs f_c <= fs / (2 k).
+Decimation keeps every k-th kept sample and needs f_c <= fs / (2 k); the default is the largest
+such k (Gautier's parallel decimation: filtered to f_c, the residuals of the fit are correlated
+over ~fs / (2 f_c) samples, and least squares that takes them as independent understates the
+parameters' standard deviations by about the square root of that). Measured on the perturbed
+mini-backhoe (60 s Fourier motion, 1e-4 rad and 1 bar noise, f_c = 1.58 Hz, OLS on the base
+parameters): largest |error| / sigma 9-13 with every sample kept, 2.2-3.3 with k = 15,
+1.7-2.3 with k = 31 (the default there), i.e. within 3 sigma.
 """
 
 from __future__ import annotations
@@ -66,6 +72,7 @@ CUTOFF_FACTOR = 5.0  # f_c / f_b: the gain error at f_b is 5^-8 for order 4
 BANDWIDTH_SHARE = 0.9999  # share of the angles' power below f_b
 NYQUIST_SHARE = 0.8  # the default cut-off's cap, as a share of fs / 2
 EDGE_PERIODS = 3.0  # padding and samples dropped at each end, in cut-off periods
+_SLACK = 1e-9  # relative: fs from a logged clock (t[-1] - t[0]) / (N - 1) is off by rounding
 
 
 @dataclass(frozen=True)
@@ -148,7 +155,7 @@ def filter_log(
     *,
     cutoff: float | None = None,
     order: int = ORDER,
-    decimate: int = 1,
+    decimate: int | None = None,
     regressor: Callable | None = None,
 ) -> Filtered:
     """Filter a :class:`~backhoe.identify.log.MachineLog`'s angles and torques alike, differentiate
@@ -162,8 +169,9 @@ def filter_log(
         Cut-off frequency f_c [Hz], 0 < f_c < fs / 2; None for :func:`default_cutoff`.
     order : int
         Butterworth order of each pass, 1 to 8.
-    decimate : int
-        Keep every k-th sample after trimming (k >= 1); needs f_c <= fs / (2 k).
+    decimate : int or None
+        Keep every k-th sample after trimming (k >= 1); needs f_c <= fs / (2 k). None: the
+        largest such k, floor(fs / (2 f_c)) (module docstring: parallel decimation).
     regressor : callable or None
         ``regressor(q, qd, qdd) -> Y`` (M, n, p) of the filtered angles and their derivatives;
         given, Y is filtered like tau (parallel filtering, module docstring) and returned.
@@ -175,12 +183,14 @@ def filter_log(
     """
     h = log.dt
     fs = 1.0 / h
-    _check_settings(order, decimate)
     bandwidth = math.nan
     if cutoff is None:
         cutoff, bandwidth = default_cutoff(log.q, fs)
     _check_cutoff(cutoff, fs)
-    if cutoff > fs / (2 * decimate):
+    if decimate is None:
+        decimate = max(1, math.floor(fs / (2 * cutoff) * (1 + _SLACK)))
+    _check_settings(order, decimate)
+    if cutoff > fs / (2 * decimate) * (1 + _SLACK):
         raise InputError(
             f"`decimate` = {decimate}: the kept rate {fs / decimate:.6g} Hz would alias the "
             f"cut-off {cutoff:.6g} Hz; expected cutoff <= fs / (2 decimate) = "
