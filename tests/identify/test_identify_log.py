@@ -4,6 +4,7 @@ map through the exact moment arms, and the simulated logs that the fits are test
 from __future__ import annotations
 
 import math
+import re
 from types import SimpleNamespace
 
 import numpy as np
@@ -296,6 +297,36 @@ def test_bad_files(cycles, tmp_path):
         with pytest.raises(InputError) as err:
             L.read_log(tmp_path / name, m)
         assert words in _one_line(err)
+
+
+def test_quoted_csv(cycles, tmp_path):
+    """Quoted cells (a text column holding commas) are counted the csv module's way."""
+    m, tr = cycles[3]
+    good = S.synthetic_log(tmp_path / "good.csv", m, tr).path
+    lines = good.read_text().splitlines()
+    lines = [lines[0] + ",note"] + [r + ',"digging, bucket full"' for r in lines[1:]]
+    (tmp_path / "q.csv").write_text("\n".join(lines) + "\n")
+    np.testing.assert_array_equal(L.read_log(tmp_path / "q.csv", m).q, tr.q)
+    lines[9] = lines[9] + ',"x"'
+    (tmp_path / "q.csv").write_text("\n".join(lines) + "\n")
+    with pytest.raises(InputError) as err:
+        L.read_log(tmp_path / "q.csv", m)
+    assert "line 10 has" in _one_line(err)
+
+
+def test_default_columns_are_documented(cycles):
+    """Every column of the default map matches a documented pattern."""
+    for n in (3, 4):
+        m, _ = cycles[n]
+        cmap = L.default_column_map(m)
+        cols = [cmap.time.column] + [c.column for _, c in cmap.angles if c is not None]
+        cols += [x.column for _, ch in cmap.pressures for x in (ch.cap, ch.rod)]
+        cols += [c.column for _, c in cmap.torques if c is not None]
+        patterns = [p.replace("<joint>", "(swing|boom|arm|bucket)").replace("<cylinder>", "(boom|arm|bucket)")
+                    for p in L.DEFAULT_COLUMNS]  # fmt: skip
+        for c in cols:
+            assert any(re.fullmatch(p, c) for p in patterns), c
+        assert len(cols) == 1 + n + 6 + (n == 4)
 
 
 def test_length_outside_stroke(cycles, tmp_path):

@@ -177,7 +177,14 @@ def default_column_map(machine) -> ColumnMap:
     return ColumnMap.model_validate(spec)
 
 
-DEFAULT_COLUMNS = "backhoe's own names in SI: see default_column_map and the module docstring"
+#: the default map's columns (:func:`default_column_map`), name pattern -> quantity [unit]
+DEFAULT_COLUMNS = {
+    "t_s": "time [s]",
+    "q_<joint>_rad": "joint angle [rad], every joint in machine order",
+    "p_<cylinder>_cap_pa": "cap chamber pressure [Pa gauge], boom, arm, bucket",
+    "p_<cylinder>_rod_pa": "rod chamber pressure [Pa gauge], boom, arm, bucket",
+    "tau_swing_nm": "swing torque [N m], 4-joint machines only",
+}
 
 
 def read_column_map(path) -> ColumnMap:
