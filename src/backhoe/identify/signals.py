@@ -11,10 +11,11 @@ columns tanh(v / eps) switch within milliseconds at a reversal, the inertia term
 so Y of the filtered angles is not the filtered Y, and fitting it against filtered torques
 leaves a bias. ``filter_log(..., regressor=...)`` therefore passes Y (of the filtered angles
 and their derivatives) through the same low-pass as tau, so both sides of tau = Y pi see the
-same filter. Measured on a smooth 60 s Fourier motion of the perturbed mini-backhoe with
-cylinder friction, noise-free, f_c = 1.58 Hz: per-joint residual RMS 38, 17, 5 N m (tau only
-filtered) against 0.003, 0.0007, 0.0004 N m (parallel), base parameters within 1e-5 of the
-largest.
+same filter. Measured on a smooth 60 s Fourier motion (3 harmonics of 0.1 Hz) of the perturbed
+mini-backhoe with cylinder friction, noise-free, default f_c = 1.58 Hz, every sample kept, OLS
+on the base parameters: per-joint residual RMS 38, 18, 5 N m with tau only filtered (base
+parameters off by 24 % median) against 0.0011, 0.0002, 0.0001 N m in parallel (3e-6 median
+relative error; exact data, unfiltered, recover them to rounding).
 
 Cut-off rule (the default): f_c = :data:`CUTOFF_FACTOR` x f_b, where the excitation bandwidth
 f_b is the lowest frequency below which :data:`BANDWIDTH_SHARE` of the angles' power lies
