@@ -15,7 +15,7 @@ same filter. Measured on a smooth 60 s Fourier motion (3 harmonics of 0.1 Hz) of
 mini-backhoe with cylinder friction, noise-free, default f_c = 1.58 Hz, every sample kept, OLS
 on the base parameters: per-joint residual RMS 38, 18, 5 N m with tau only filtered (base
 parameters off by 24 % median) against 0.0011, 0.0002, 0.0001 N m in parallel (3e-6 median
-relative error; exact data, unfiltered, recover them to rounding).
+relative error).
 
 Cut-off rule (the default): f_c = :data:`CUTOFF_FACTOR` x f_b, where the excitation bandwidth
 f_b is the lowest frequency below which :data:`BANDWIDTH_SHARE` of the angles' power lies
