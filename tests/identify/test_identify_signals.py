@@ -8,9 +8,14 @@ import math
 import numpy as np
 import pytest
 
+import backhoe
 from backhoe.errors import InputError
+from backhoe.identify import log as L
 from backhoe.identify import signals as G
+from backhoe.identify import synthetic as S
+from backhoe.identify.base import base_parameters
 from backhoe.identify.log import MachineLog
+from backhoe.identify.parameters import standard_parameters
 
 FS = 100.0  # Hz
 
@@ -168,3 +173,48 @@ def test_still_angles_have_no_bandwidth():
     with pytest.raises(InputError) as err:
         G.filter_log(_log(t, np.full(t.size, 0.3)))
     assert "do not move" in str(err.value)
+
+
+def _fourier_motion(machine, seed=1, duration=40.0):
+    """Three harmonics of 0.1 Hz per joint about the middle of its range, 35 % of the range."""
+    rng = np.random.default_rng(seed)
+    lim = backhoe.joint_limits(machine)
+    mid, half = lim.mean(1), 0.35 * (lim[:, 1] - lim[:, 0])
+    t = np.arange(0, duration, 1 / FS)
+    q, qd, qdd = (np.zeros((t.size, machine.n)) for _ in range(3))
+    for j in range(machine.n):
+        for k in (1, 2, 3):
+            a, ph, w = (
+                half[j] / 3 * rng.uniform(0.5, 1),
+                rng.uniform(0, 2 * math.pi),
+                0.2 * math.pi * k,
+            )
+            q[:, j] += a * np.sin(w * t + ph)
+            qd[:, j] += a * w * np.cos(w * t + ph)
+            qdd[:, j] -= a * w**2 * np.sin(w * t + ph)
+    return t, q + mid, qd, qdd
+
+
+def test_log_to_fit_inputs_with_the_real_regressor(mini, tmp_path):
+    """The whole input side on the perturbed mini-backhoe with cylinder friction, noise-free:
+    synthetic log -> read -> filter in parallel -> OLS on the base parameters leaves a residual
+    below 0.01 N m (measured 5e-4; the torques are ~1 kN m) and recovers the base parameters to
+    1e-3 of the largest (measured 5e-6); with Y not filtered the residual is > 1 N m (measured
+    24 N m)."""
+    real = S.perturbed_machine(mini, seed=3)
+    truth = S.synthetic_log(tmp_path / "log.csv", real, _fourier_motion(mini),
+                            friction=S.machine_friction(real, "cylinder"))  # fmt: skip
+    B = base_parameters(mini, friction="cylinder")
+
+    def Y(q, qd, qdd):
+        return backhoe.regressor(mini, q, qd, qdd, friction="cylinder")[..., B.columns]
+
+    F = G.filter_log(L.read_log(truth.path, mini), regressor=Y, decimate=1)
+    A, b = F.Y.reshape(-1, B.columns.size), F.tau.reshape(-1)
+    beta, *_ = np.linalg.lstsq(A, b, rcond=None)
+    assert np.sqrt(np.mean((A @ beta - b) ** 2)) < 0.01
+    want = B.matrix @ standard_parameters(real, friction="cylinder")
+    assert np.max(np.abs(beta - want)) < 1e-3 * np.max(np.abs(want))
+    A0 = Y(F.q, F.qd, F.qdd).reshape(A.shape)
+    beta0, *_ = np.linalg.lstsq(A0, b, rcond=None)
+    assert np.sqrt(np.mean((A0 @ beta0 - b) ** 2)) > 1.0
