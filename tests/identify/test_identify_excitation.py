@@ -73,6 +73,17 @@ def test_fourier_segment_starts_and_ends_at_rest_and_joins_the_next(machine):
     assert np.degrees(np.ptp(tr.q[: end + 1], axis=0)).min() > 1.0
 
 
+def test_fourier_segment_counts_in_the_duration_bound(machine):
+    # simulate's size check bounds the duration before sampling: 2 periods of 0.2 Hz = 10 s
+    from backhoe.sim.setup import cycle_duration_bound
+
+    data = fourier_cycle()
+    assert cycle_duration_bound(machine, cycle_from_dict(data)) == pytest.approx(10.0)
+    data["segments"][0]["periods"] = 10**9
+    with pytest.raises(InputError, match="samples; the limit is"):  # refused before sampling
+        backhoe.simulate(machine, cycle_from_dict(data), dt=1e-3)
+
+
 @pytest.mark.parametrize(
     "change, words",
     [

@@ -108,6 +108,8 @@ def _duration_bound(machine, cyc) -> float:
             end = np.radians(seg.target_deg)
         if seg.duration is not None:
             total += float(np.max(seg.duration))
+        elif seg.kind == "fourier":
+            total += seg.periods / seg.base_frequency_hz
         elif seg.kind == "joint" and end is not None:
             travel = np.abs(end - prev) if prev is not None else np.maximum(end - lo, hi - end)
             rate, acc = math.radians(seg.rate_limit_deg_s), math.radians(seg.accel_limit_deg_s2)
