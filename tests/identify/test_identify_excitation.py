@@ -243,3 +243,9 @@ def test_cli_excite_bad_input(capsys, tmp_path, argv, words):
     )
     assert code == 2 and words in err and "Traceback" not in err
     assert not (tmp_path / "x.toml").exists()
+
+
+def test_cli_excite_swing_needs_a_rate_limit(capsys, tmp_path):
+    out = str(tmp_path / "x.toml")
+    code, _, err = run_cli(capsys, "excite", "--machine", "mini-backhoe-swing", "--out", out)
+    assert code == 2 and "`rate_limit` is needed for joint(s) swing" in err
