@@ -64,3 +64,17 @@ def test_swing_machine_lumps_into_the_swing_inertia():
     assert len(bp.names) == np.linalg.matrix_rank(
         _stack(m, np.random.default_rng(3), 500).reshape(-1, 40)
     )
+
+
+def test_docs_quote_the_base_parameters():
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "identification.md").read_text()
+    block = doc.split("there are 9 inertial base parameters:", 1)[1]
+    block = block.split("```text\n", 1)[1].split("```", 1)[0]
+    assert (
+        tuple(block.strip().splitlines())
+        == base_parameters(backhoe.load_machine("mini-backhoe")).expressions
+    )
+    assert "`mini-backhoe-swing`\nhas 22" in doc
+    assert len(base_parameters(backhoe.load_machine("mini-backhoe-swing")).names) == 22
