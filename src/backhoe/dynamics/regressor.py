@@ -41,18 +41,19 @@ def structure(machine) -> tuple:
 
 
 @functools.lru_cache(maxsize=8)
-def _derived(struct: tuple) -> dict:
+def _code(struct: tuple) -> dict:
+    """The generated code's body (derived, Horner form, CSE: 3-30 s per structure)."""
     cache.notice(f"deriving the inertial regressor of this {struct[0]}-DOF structure "
                  "(first run; cached afterwards)")  # fmt: skip
     from backhoe.dynamics import symbolic_regressor  # SymPy: only on a cache miss
 
-    return symbolic_regressor.derive_regressor(struct)
+    return symbolic_regressor.regressor_code(symbolic_regressor.derive_regressor(struct))
 
 
 def _source(struct: tuple, jit: bool, _on_disk: bool) -> str:
     from backhoe.dynamics import symbolic_regressor
 
-    return symbolic_regressor.regressor_source(_derived(struct), jit and _on_disk)
+    return symbolic_regressor.regressor_source(_code(struct), jit and _on_disk)
 
 
 @functools.lru_cache(maxsize=16)
