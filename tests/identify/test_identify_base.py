@@ -78,3 +78,27 @@ def test_docs_quote_the_base_parameters():
     )
     assert "`mini-backhoe-swing`\nhas 22" in doc
     assert len(base_parameters(backhoe.load_machine("mini-backhoe-swing")).names) == 22
+
+
+def test_random_machines_rank(rng):
+    # offsets d, theta offsets, COM z and products of inertia (tests/reference_models.py)
+    from tests.reference_models import random_machine
+
+    for n in (3, 4):
+        m = random_machine(np.random.default_rng(16), n)
+        bp = base_parameters(m, friction="joint")
+        Y = _stack(m, rng, 600, "joint")
+        pi = standard_parameters(m, friction="joint")
+        tau = Y @ pi
+        assert np.max(np.abs(Y[..., bp.columns] @ (bp.matrix @ pi) - tau)) < 1e-10 * np.max(
+            np.abs(tau)
+        )
+        assert len(bp.names) == np.linalg.matrix_rank(Y.reshape(-1, Y.shape[-1]))
+
+
+def test_bad_input():
+    m = backhoe.load_machine("mini-backhoe")
+    with pytest.raises(backhoe.InputError, match="states"):
+        base_parameters(m, states=5)
+    with pytest.raises(backhoe.InputError, match="friction"):
+        base_parameters(m, friction="viscous")

@@ -135,6 +135,9 @@ def test_one_state_and_broadcast(machines):
 
 
 def test_bad_input(machines):
+    z4 = np.zeros(4)
+    with pytest.raises(backhoe.BackhoeError, match="hydraulics"):
+        regressor(machines["random-4"], z4, z4, z4, friction="cylinder")
     m = machines["mini-backhoe"]
     z = np.zeros(3)
     with pytest.raises(backhoe.InputError, match="friction"):

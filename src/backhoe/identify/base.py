@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
+from backhoe.errors import InputError
 from backhoe.identify.parameters import parameter_names
 from backhoe.identify.regressor import regressor
 
@@ -108,6 +109,9 @@ def base_parameters(
     """The base parameters of `machine`'s regressor (module docstring), from `states` random
     states within the joint limits (seeded: `seed`)."""
     names = parameter_names(machine, friction=friction)
+    need = -(-len(names) // machine.n)  # rows >= columns
+    if isinstance(states, bool) or not isinstance(states, int) or states < need:
+        raise InputError(f"`states` must be an integer >= {need} (n states >= p); got {states!r}")
     q, qd, qdd = random_states(machine, states, seed)
     W = regressor(machine, q, qd, qdd, friction=friction).reshape(-1, len(names))
     norms = np.linalg.norm(W, axis=0)
