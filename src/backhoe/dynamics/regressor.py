@@ -13,11 +13,13 @@ a compiled one (``cache=True``) looping over the states. Both run the same expre
 from __future__ import annotations
 
 import functools
+import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from backhoe.batching import HAS_NUMBA
+from backhoe.batching import HAS_NUMBA, PerMachine
 from backhoe.dynamics import cache
 
 __all__ = ["PARAMETER_KEYS", "structure", "inertial_regressor", "inertial_parameters"]
@@ -74,28 +76,53 @@ def _geometry(machine, struct) -> tuple[np.ndarray, np.ndarray]:
     return a, d
 
 
+@dataclass(frozen=True)
+class _Setup:
+    """What a machine's calls read: its structure and the generated code's numbers."""
+
+    struct: tuple
+    offset: np.ndarray  # (n,) theta_offset [rad]
+    g: np.ndarray  # (3,) gravity [m/s^2]
+    a: np.ndarray  # nonzero a [m]
+    d: np.ndarray  # nonzero d [m]
+
+
+def _make_setup(machine) -> _Setup:
+    struct = structure(machine)
+    a, d = _geometry(machine, struct)
+    g = np.array(machine.gravity, dtype=float)
+    return _Setup(struct, np.array(machine.theta_offset, dtype=float), g, a, d)
+
+
+_setup = PerMachine(_make_setup)
+
+
 def inertial_regressor(machine, q, qd, qdd, *, fast: bool = False) -> np.ndarray:
     """Y of validated batches q, qd, qdd (N, n) [rad, rad/s, rad/s^2], shape (N, n, 10 n).
 
     Y @ inertial_parameters(machine) is the inverse dynamics (physical conventions, the
     machine's gravity). `fast` runs the numba module (numba must be installed)."""
-    struct = structure(machine)
+    st = _setup(machine)
+    struct, g, a, d = st.struct, st.g, st.a, st.d
     n, N = machine.n, q.shape[0]
-    theta = q + machine.theta_offset
-    g = np.asarray(machine.gravity, dtype=float)
-    a, d = _geometry(machine, struct)
+    theta = q + st.offset
     mod = _module(struct, True) if fast and HAS_NUMBA else None
     if mod is not None:
         out = np.zeros((N, n, 10 * n))
-        mod.batch(
-            np.ascontiguousarray(theta), np.ascontiguousarray(qd), np.ascontiguousarray(qdd),
-            g, a, d, out,
-        )  # fmt: skip
+        c = np.ascontiguousarray
+        mod.batch(c(theta), c(qd, dtype=float), c(qdd, dtype=float), g, a, d, out)
         return out
+    fill = _module(struct, False).fill
+    if N == 1:  # on Python floats: about 10x faster than on one-element arrays
+        Y = np.zeros((n, 10 * n))
+        th = theta[0].tolist()
+        cols = [math.cos(x) for x in th] + [math.sin(x) for x in th]
+        fill(Y, *cols, *qd[0].tolist(), *qdd[0].tolist(), *g.tolist(), *a.tolist(), *d.tolist())
+        return Y[None]
     Y = np.zeros((n, 10 * n, N))
     cols = [np.cos(theta[:, i]) for i in range(n)] + [np.sin(theta[:, i]) for i in range(n)]
     cols += [qd[:, i] for i in range(n)] + [qdd[:, i] for i in range(n)]
-    _module(struct, False).fill(Y, *cols, *g.tolist(), *a.tolist(), *d.tolist())
+    fill(Y, *cols, *g.tolist(), *a.tolist(), *d.tolist())
     return np.moveaxis(Y, -1, 0)
 
 

@@ -19,7 +19,8 @@ from backhoe.model.friction import COULOMB_EPS, CYLINDER_COULOMB_EPS
 
 __all__ = ["regressor", "friction_columns"]
 
-_CALL_S, _STATE_S = 2e-4, 2e-6  # s per call and per state of the numpy path (for fast=None)
+# s per call and per state of the numpy path (for fast=None; measured: 4-DOF ~ 8 us per state)
+_CALL_S, _STATE_S = 3e-4, 5e-6
 
 
 def friction_columns(machine, q, qd, friction) -> np.ndarray:
