@@ -195,6 +195,35 @@ def test_kernel_series_are_writable_and_disjoint(mini, requires_numba):
             assert not np.any(r.soil_force)  # zeroed, not left as the block's old contents
 
 
+@pytest.mark.parametrize("case", ["limits and stops act", "limits off", "batch of 3",
+                                  "soil mckyes", "4-DOF"])  # fmt: skip
+def test_cylinder_forces_after_the_loop_equal_the_loops(case, request, monkeypatch,
+                                                          requires_numba):  # fmt: skip
+    """simulate's kernel computes the recorded cylinder forces after its loop from the stage-1
+    cosines and sines it kept (codegen.run_fast(cs=...)); the loop computing them at every
+    sample (cs=None, as backhoe.env's steps do) gives every series bit for bit the same, where
+    the relief limits clip (and with them off) too."""
+    name, cycle, kw, _ = CASES["limits and stops act" if case == "limits off" else case]
+    m = request.getfixturevalue(name)
+    kw = {k: v(m) if callable(v) and k in ("model", "q0") else v for k, v in kw.items()}
+    if case == "limits off":
+        kw["force_limits"] = False
+    late = backhoe.simulate(m, cycle, dt=1e-2, fast=True, **kw)
+    run_fast, seen = codegen.run_fast, []
+
+    def in_loop(*args, cs=None, **kwargs):
+        seen.append(cs is not None)
+        return run_fast(*args, **kwargs)
+
+    monkeypatch.setattr(codegen, "run_fast", in_loop)
+    loop = backhoe.simulate(m, cycle, dt=1e-2, fast=True, **kw)
+    assert seen and all(seen)  # the late path was the one taken
+    assert np.abs(loop.cylinder_force).max() > 1e3
+    for k in backhoe.sim.setup.RECORDABLE:
+        np.testing.assert_array_equal(getattr(late, k), getattr(loop, k), err_msg=k)
+    _same_outcomes(late.outcomes, loop.outcomes)
+
+
 def _recording_of(r):
     """The Recording of a kernel run's result, without the kernel's statistics."""
     one = r.q.ndim == 2

@@ -39,30 +39,32 @@ def soil_args(run, j):
 
 
 def _recording(B, N, n, tip_force, keep):
-    """(the recording the kernel fills, FS (B, N or 1, 2) its tip forces in the digging plane).
+    """(the recording the kernel fills, FS (B, N or 1, 2) its tip forces in the digging plane,
+    CS (B, 6, N) or None the room for the cosines and sines the kernel computes the cylinder
+    forces from after its loop, when they are kept).
     Every sample the kernel runs is written (and the recording is cut there), so only the tip
     force, left alone without loads or soil, is zeroed; FS is then one row the kernel writes
     over. An output not kept has one row per rollout, which the kernel writes over.
 
-    The series are disjoint views of one block (one allocation instead of nine): the C
+    The series (and CS) are disjoint views of one block (one allocation instead of ten): the C
     allocator keeps a block of this size on its heap between calls instead of returning it to
     the system, so a later run writes into resident pages instead of faulting in fresh ones
     (about 400 page faults, 0.9 ms, in every other call of paper-dig with separate arrays).
     Each series is writable and no two share an element; a series kept alive keeps the block."""
-    rows = [N if k else 1 for k in keep] + [N if keep[6] and tip_force else 1]
-    widths = (n, n, n, n, n, 3, 3, 1, 2)
+    rows = [N if k else 1 for k in keep] + [N if keep[6] and tip_force else 1, 6 if keep[5] else 0]
+    widths = (n, n, n, n, n, 3, 3, 1, 2, N)
     block = np.empty(B * sum(r * w for r, w in zip(rows, widths, strict=True)))
     views, start = [], 0
     for r, w in zip(rows, widths, strict=True):
         views.append(block[start : start + B * r * w].reshape(B, r, w))
         start += B * r * w
-    q, qd, qdd, tau, cmd, f, F, V, FS = views
+    q, qd, qdd, tau, cmd, f, F, V, FS, CS = views
     if not tip_force:
         F[...] = 0.0
     rec = Recording(q, qd, qdd, tau, cmd, f, F, V[:, :, 0], N, np.ones(B, dtype=bool),
                     stats=np.empty((B, stats_layout(n)["size"])),
                     ran=np.empty(B, dtype=np.int64))  # fmt: skip
-    return rec, FS
+    return rec, FS, CS if keep[5] else None
 
 
 _SOIL_CHECKED: dict = {}
@@ -122,7 +124,7 @@ def run_compiled(run) -> Recording:
     keep = list(run.record)
     if keep[6] and tip and m.n > 3:  # the base frame's tip force needs the swing angle
         keep[0] = True
-    rec, FS = _recording(B, N, run.n, tip_force=tip, keep=keep)
+    rec, FS, CS = _recording(B, N, run.n, tip_force=tip, keep=keep)
     keep_out = [*keep[:6], keep[6] and tip, keep[7]]  # FS: one row without a tip force
     euler = run.integrator == "semi-implicit-euler"
     tol = np.inf if run.tracking_tolerance is None else run.tracking_tolerance
@@ -138,7 +140,7 @@ def run_compiled(run) -> Recording:
             ctrl.kp[j] if ctrl.kp.ndim == 2 else ctrl.kp,
             ctrl.kd[j] if ctrl.kd.ndim == 2 else ctrl.kd, run.force_limits, run.end_stops,
             plant.stop_k, plant.stop_c, plant.lo, plant.hi, loads=loads, soil=soil_j, out=mine,
-            euler=euler, tol=tol, keep=keep_out,
+            euler=euler, tol=tol, keep=keep_out, cs=None if CS is None else CS[j],
         )  # fmt: skip
         if tip and keep[6] and m.n == 3:  # the plane is the base's
             rec.F[j, :, :2], rec.F[j, :, 2] = FSf, 0.0

@@ -59,7 +59,7 @@ KernelArgs = namedtuple(
     "KernelArgs",
     "same euler q_0 qd_0 T qref qdref qddref kp kd law off g geo arm_min arm_slope push pull limits"
     " stops lo hi"
-    " sk sc visc coul eps la loads FL P px py capacity density pay_0 DF tol keep",
+    " sk sc visc coul eps la loads FL P px py capacity density pay_0 DF tol keep late CS",
 )
 #: its outputs, filled in place; an output left out of the recording (``keep`` 0) is one row,
 #: written over at every sample. ST holds the outcome statistics (see stats_layout)
@@ -252,7 +252,7 @@ def _kernel_source(
             emit(ind, *(f"cu{c} = abs(u{k + c}) * icp{c}" for c in C3))
         may = " or ".join(f"cu{c} > max(am{c}, ad{c} - sl{c} * abs({p.format(j=k + c)} - qa{c}))"
                           for c in C3)  # fmt: skip
-        emit(ind, f"if kF or not limits or {may}:" if record else f"if limits and ({may}):")
+        emit(ind, f"if kFn or not limits or {may}:" if record else f"if limits and ({may}):")
         emit(ind + 1, f"ds0, ds1, ds2 = arms_cs({names('C{j}, S{j}', range(k, n))}, geo)")
         for c in C3:
             emit(ind + 1, f"w{c} = u{k + c} / ds{c}")
@@ -341,8 +341,15 @@ def _kernel_source(
 
     outs = ", ".join(KernelOut._fields)
     emit(0, "@_jit", "def run(a, out):")
-    emit(1, f"return loop(a, {names('out.{j}', KernelOut._fields)}, a.q_0, a.qd_0, a.q_0, "
+    emit(1, f"ran = loop(a, {names('out.{j}', KernelOut._fields)}, a.q_0, a.qd_0, a.q_0, "
          "out.ST, 0, a.qref.shape[0], False)")  # fmt: skip
+    emit(
+        1,
+        "if a.late and a.keep[5] != 0:",
+        "    forces(a.CS, out.CMD, out.F, a.geo, a.push, a.pull, a.limits, ran)",
+        "return ran",
+    )
+    emit(0, "", "", *_FORCES.format(k=k).strip().splitlines())
     emit(0, "", "", *_RUN_ENVS.format(outs=outs, rows=names("{j}[b]", KernelOut._fields))
          .strip().splitlines(), "", "")  # fmt: skip
     # one rollout over samples i0..N-1 from (q_0, qd_0) and, with `resume`, from the payload,
@@ -371,6 +378,10 @@ def _kernel_source(
         *(f"u{j} = 0.0" for j in J),
     )
     emit(1, *(f"k{x} = keep[{c}]" for c, x in enumerate(RECORDED)))
+    # the cylinder forces recorded in the loop (the arms at every sample, 14 divisions and
+    # square roots beside the step's own on one divider: 50 ns a step), or with `late` after
+    # it by `forces` from the stage-1 cosines and sines kept in CS (the same numbers)
+    emit(1, "kFn = kF != 0 and not late", "kCS = kF != 0 and late")
     # the outcome statistics, accumulated over the samples (stats_layout)
     emit(1, names("em{j}") + " = " + names("np.nan"), names("ns{j}") + " = " + names("0"),
          "nf0 = nf1 = nf2 = 0", "first = -1", "nonfin = 0", "ran = N")  # fmt: skip
@@ -383,6 +394,11 @@ def _kernel_source(
     # the controller, from its own model, held over the step
     trig(2, "q{j}")
     emit(2, *(f"K{j}, Z{j} = C{j}, S{j}" for j in J))
+    emit(
+        2,
+        "if kCS:",
+        "    " + ", ".join(f"CS[{2 * c}, row], CS[{2 * c + 1}, row]" for c in C3) + f" = {PLANAR}",
+    )
     emit(2, "if law == 0:  # computed torque: M (qdd_ref + kd e' + kp e) + C qd + G")
     if model_cs:
         emit(3, f"o = dyn_model_cs({TRIG}, {names('v{j}')}, gx, gy, gz)")
@@ -497,6 +513,28 @@ def run_envs(a, {outs}, Q0, QD0, U, X, I0, RAN, b0, b1, k):
     for b in range(b0, b1):
         RAN[b] = loop(a, {rows}, Q0[b], QD0[b], U[b], X[b], I0[b], I0[b] + k + 1, True)
     return b1 - b0
+"""
+
+
+# the cylinder forces of samples 0..ran-1 after the loop, as the loop computes them at stage 1:
+# w = u / ds at the kept cosines and sines CS (6, N), clipped at the relief capacities
+_FORCES = """
+@_jit
+def forces(CS, CMD, F, geo, push, pull, limits, ran):
+    pu0, pu1, pu2 = push[0], push[1], push[2]
+    pl0, pl1, pl2 = pull[0], pull[1], pull[2]
+    for i in range(ran):
+        ds0, ds1, ds2 = arms_cs(CS[0, i], CS[1, i], CS[2, i], CS[3, i], CS[4, i], CS[5, i], geo)
+        w0 = CMD[i, {k}] / ds0
+        w1 = CMD[i, {k} + 1] / ds1
+        w2 = CMD[i, {k} + 2] / ds2
+        if limits and (w0 > pu0 or w0 < -pl0):
+            w0 = min(max(w0, -pl0), pu0)
+        if limits and (w1 > pu1 or w1 < -pl1):
+            w1 = min(max(w1, -pl1), pu1)
+        if limits and (w2 > pu2 or w2 < -pl2):
+            w2 = min(max(w2, -pl2), pu2)
+        F[i, 0], F[i, 1], F[i, 2] = w0, w1, w2
 """
 
 
@@ -697,7 +735,7 @@ def _build(machine, model, unit) -> Build:
 _BUILDS: dict[str, Build] = {}
 
 
-def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k, stop_c, lo, hi, loads=None, soil=None, out=None, euler=False, tol=np.inf, keep=None):  # fmt: skip
+def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k, stop_c, lo, hi, loads=None, soil=None, out=None, euler=False, tol=np.inf, keep=None, cs=None):  # fmt: skip
     """The compiled RK4 loop (semi-implicit Euler with `euler`) for one rollout.
 
     loads : (N, 3, 2) or None
@@ -716,6 +754,10 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
     keep : (8,) ints or None
         1 to record each of RECORDED at every sample, 0 to write it over in its one row;
         None keeps all.
+    cs : (6, N) array or None
+        With the cylinder forces kept: room for the cosines and sines of the three cylinder
+        joints' angles at each sample, from which the forces are computed after the loop
+        (bit for bit the loop's, about 0.2 ms less per paper-dig run); None computes them in it.
 
     Returns (N run, Q, QD, QDD, TAU, CMD, F (N, 3) cylinder forces, FS (N, 2) tip force in the
     digging plane, PV (N,) payload volume, ST (stats_layout) outcome statistics).
@@ -733,12 +775,12 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
         )
     out = KernelOut(*out)
     args = kernel_args(machine, same, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k,
-                       stop_c, lo, hi, loads, soil, euler, tol, keep)  # fmt: skip
+                       stop_c, lo, hi, loads, soil, euler, tol, keep, cs)  # fmt: skip
     ran = kernel(args, out)
     return (ran, *out)
 
 
-def kernel_args(machine, same, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k, stop_c, lo, hi, loads=None, soil=None, euler=False, tol=np.inf, keep=None):  # fmt: skip
+def kernel_args(machine, same, ref, q0, qd0, law, kp, kd, force_limits, end_stops, stop_k, stop_c, lo, hi, loads=None, soil=None, euler=False, tol=np.inf, keep=None, cs=None):  # fmt: skip
     """The kernel's inputs (KernelArgs) of one rollout: run_fast's arguments, `same` whether
     the controller's model is the plant."""
     hyd = machine.hydraulics
@@ -766,12 +808,13 @@ def kernel_args(machine, same, ref, q0, qd0, law, kp, kd, force_limits, end_stop
         P=soil["P"], px=soil["px"], py=soil["py"], capacity=float(soil["capacity"]),
         density=float(soil["density"]), pay_0=0.0,
         DF=np.ascontiguousarray(soil.get("dump", np.full(1, np.nan)), dtype=float),
-        tol=float(tol), keep=keep,
+        tol=float(tol), keep=keep, late=cs is not None, CS=_NO_CS if cs is None else cs,
     )  # fmt: skip
     return args
 
 
 _CYLINDERS: dict = {}  # the kernel's cylinder numbers by machine
+_NO_CS = np.zeros((6, 1))  # CS without late forces (never written)
 
 
 # --------------------------------------------------------------------------------------------
