@@ -222,6 +222,38 @@ def test_cylinder_forces_after_the_loop_equal_the_loops(case, request, monkeypat
     for k in backhoe.sim.setup.RECORDABLE:
         np.testing.assert_array_equal(getattr(late, k), getattr(loop, k), err_msg=k)
     _same_outcomes(late.outcomes, loop.outcomes)
+    seen.clear()  # without the commands kept, the forces are the loop's
+    alone = backhoe.simulate(m, cycle, dt=1e-2, fast=True, record=["cylinder_force"], **kw)
+    assert seen and not any(seen) and alone.tau_command is None
+    np.testing.assert_array_equal(alone.cylinder_force, late.cylinder_force)
+
+
+def test_forces_after_the_loop_are_the_arms_and_count_non_finite_samples_once(mini, rng,
+                                                                               requires_numba):  # fmt: skip
+    """The generated module's `forces` (the cylinder forces after the loop): u / ds with ds the
+    moment arms of arms.cylinder_state_cs at the kept cosines and sines, clipped to [-pull,
+    push] with the limits on; a sample whose force is not finite adds to the non-finite count
+    only when the loop found its other outputs finite (CS[6] = 1), so it counts once."""
+    mod = sys.modules[codegen.build(mini).kernel.py_func.__module__]
+    N, lo_hi = 50, backhoe.joint_limits(mini)
+    ang = rng.uniform(lo_hi[:, 0], lo_hi[:, 1], (N, 3)) + mini.theta_offset
+    CS = np.empty((7, N))
+    CS[0:6:2], CS[1:6:2], CS[6] = np.cos(ang).T, np.sin(ang).T, 1.0
+    geo, cyl = arms.geometry(mini), mini.hydraulics.cylinders
+    push, pull = (np.array([getattr(c, f"{x}_capacity") for c in cyl]) for x in ("push", "pull"))
+    ds = np.array([arms.moment_arms_cs(*CS[:6, i], geo) for i in range(N)])
+    CMD = rng.uniform(-2, 2, (N, 3)) * push * np.abs(ds)  # beyond capacity now and then
+    CS[0, 7] = np.nan  # a non-finite force, the rest of the sample finite: counted
+    CS[0, 9], CS[6, 9] = np.nan, 0.0  # the loop counted this sample already
+    for limits in (True, False):
+        F, ST = np.zeros((N, 3)), np.zeros(11)
+        mod.forces(CS, CMD, F, ST, geo, push, pull, limits, N)
+        w = CMD / ds
+        want = np.clip(w, -pull, push) if limits else w
+        ok = np.isfinite(CS[:6]).all(axis=0)
+        np.testing.assert_allclose(F[ok], want[ok], rtol=1e-12)
+        assert np.isnan(F[[7, 9], 0]).all() and ST[10] == 1 and not ST[:10].any()
+        assert limits == bool((np.abs(w[ok] - want[ok]) > 0).any())  # the clip acted
 
 
 def _recording_of(r):

@@ -40,8 +40,9 @@ def soil_args(run, j):
 
 def _recording(B, N, n, tip_force, keep):
     """(the recording the kernel fills, FS (B, N or 1, 2) its tip forces in the digging plane,
-    CS (B, 6, N) or None the room for the cosines and sines the kernel computes the cylinder
-    forces from after its loop, when they are kept).
+    CS (B, 7, N) or None the room for the cosines and sines the kernel computes the cylinder
+    forces from after its loop, when they are kept with the commands they are computed from
+    (codegen.run_fast's `cs`)).
     Every sample the kernel runs is written (and the recording is cut there), so only the tip
     force, left alone without loads or soil, is zeroed; FS is then one row the kernel writes
     over. An output not kept has one row per rollout, which the kernel writes over.
@@ -51,7 +52,8 @@ def _recording(B, N, n, tip_force, keep):
     the system, so a later run writes into resident pages instead of faulting in fresh ones
     (about 400 page faults, 0.9 ms, in every other call of paper-dig with separate arrays).
     Each series is writable and no two share an element; a series kept alive keeps the block."""
-    rows = [N if k else 1 for k in keep] + [N if keep[6] and tip_force else 1, 6 if keep[5] else 0]
+    late = keep[5] and keep[4]
+    rows = [N if k else 1 for k in keep] + [N if keep[6] and tip_force else 1, 7 if late else 0]
     widths = (n, n, n, n, n, 3, 3, 1, 2, N)
     block = np.empty(B * sum(r * w for r, w in zip(rows, widths, strict=True)))
     views, start = [], 0
@@ -64,7 +66,7 @@ def _recording(B, N, n, tip_force, keep):
     rec = Recording(q, qd, qdd, tau, cmd, f, F, V[:, :, 0], N, np.ones(B, dtype=bool),
                     stats=np.empty((B, stats_layout(n)["size"])),
                     ran=np.empty(B, dtype=np.int64))  # fmt: skip
-    return rec, FS, CS if keep[5] else None
+    return rec, FS, CS if late else None
 
 
 _SOIL_CHECKED: dict = {}

@@ -346,10 +346,10 @@ def _kernel_source(
     emit(
         1,
         "if a.late and a.keep[5] != 0:",
-        "    forces(a.CS, out.CMD, out.F, a.geo, a.push, a.pull, a.limits, ran)",
+        "    forces(a.CS, out.CMD, out.F, out.ST, a.geo, a.push, a.pull, a.limits, ran)",
         "return ran",
     )
-    emit(0, "", "", *_FORCES.format(k=k).strip().splitlines())
+    emit(0, "", "", *_FORCES.format(k=k, nonfinite=2 * n + 4).strip().splitlines())
     emit(0, "", "", *_RUN_ENVS.format(outs=outs, rows=names("{j}[b]", KernelOut._fields))
          .strip().splitlines(), "", "")  # fmt: skip
     # one rollout over samples i0..N-1 from (q_0, qd_0) and, with `resume`, from the payload,
@@ -478,8 +478,18 @@ def _stats_lines(ind: int, n: int) -> list[str]:
     whether every output is finite."""
     k, J = n - 3, range(n)
     outs = [f"a1_{j}" for j in J] + [f"t{j}" for j in J] + [f"u{j}" for j in J]
-    outs += ["f0", "f1", "f2", "sfx", "sfy"]
-    lines = [f"if not ({' and '.join(f'isfinite({x})' for x in outs)}):", "    nonfin += 1"]
+    outs += ["sfx", "sfy"]
+    # with the forces after the loop: the sample's other outputs here (CS[6] says which were
+    # finite) and its forces there, so that each sample counts once, as in the loop
+    lines = [
+        f"fin = {' and '.join(f'isfinite({x})' for x in outs)}",
+        "if kCS:",
+        "    CS[6, row] = 1.0 if fin else 0.0",
+        "elif fin:",
+        "    fin = isfinite(f0) and isfinite(f1) and isfinite(f2)",
+        "if not fin:",
+        "    nonfin += 1",
+    ]
     lines.append("bad = False")
     for j in J:
         lines += [
@@ -517,12 +527,14 @@ def run_envs(a, {outs}, Q0, QD0, U, X, I0, RAN, b0, b1, k):
 
 
 # the cylinder forces of samples 0..ran-1 after the loop, as the loop computes them at stage 1:
-# w = u / ds at the kept cosines and sines CS (6, N), clipped at the relief capacities
+# w = u / ds at the kept cosines and sines CS[:6], clipped at the relief capacities; a sample
+# with a non-finite force and every other output finite (CS[6]) counts as non-finite
 _FORCES = """
 @_jit
-def forces(CS, CMD, F, geo, push, pull, limits, ran):
+def forces(CS, CMD, F, ST, geo, push, pull, limits, ran):
     pu0, pu1, pu2 = push[0], push[1], push[2]
     pl0, pl1, pl2 = pull[0], pull[1], pull[2]
+    more = 0
     for i in range(ran):
         ds0, ds1, ds2 = arms_cs(CS[0, i], CS[1, i], CS[2, i], CS[3, i], CS[4, i], CS[5, i], geo)
         w0 = CMD[i, {k}] / ds0
@@ -535,6 +547,9 @@ def forces(CS, CMD, F, geo, push, pull, limits, ran):
         if limits and (w2 > pu2 or w2 < -pl2):
             w2 = min(max(w2, -pl2), pu2)
         F[i, 0], F[i, 1], F[i, 2] = w0, w1, w2
+        if CS[6, i] != 0.0 and not (isfinite(w0) and isfinite(w1) and isfinite(w2)):
+            more += 1
+    ST[{nonfinite}] += more
 """
 
 
@@ -754,9 +769,10 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
     keep : (8,) ints or None
         1 to record each of RECORDED at every sample, 0 to write it over in its one row;
         None keeps all.
-    cs : (6, N) array or None
-        With the cylinder forces kept: room for the cosines and sines of the three cylinder
-        joints' angles at each sample, from which the forces are computed after the loop
+    cs : (7, N) array or None
+        With the cylinder forces and the commands kept: room for the cosines and sines of the three cylinder
+        joints' angles at each sample (and whether its other outputs are finite), from which
+        the forces are computed after the loop
         (bit for bit the loop's, about 0.2 ms less per paper-dig run); None computes them in it.
 
     Returns (N run, Q, QD, QDD, TAU, CMD, F (N, 3) cylinder forces, FS (N, 2) tip force in the
@@ -814,7 +830,7 @@ def kernel_args(machine, same, ref, q0, qd0, law, kp, kd, force_limits, end_stop
 
 
 _CYLINDERS: dict = {}  # the kernel's cylinder numbers by machine
-_NO_CS = np.zeros((6, 1))  # CS without late forces (never written)
+_NO_CS = np.zeros((7, 1))  # CS without late forces (never written)
 
 
 # --------------------------------------------------------------------------------------------
