@@ -770,10 +770,10 @@ def run_fast(machine, model, ref, q0, qd0, law, kp, kd, force_limits, end_stops,
         1 to record each of RECORDED at every sample, 0 to write it over in its one row;
         None keeps all.
     cs : (7, N) array or None
-        With the cylinder forces and the commands kept: room for the cosines and sines of the three cylinder
-        joints' angles at each sample (and whether its other outputs are finite), from which
-        the forces are computed after the loop
-        (bit for bit the loop's, about 0.2 ms less per paper-dig run); None computes them in it.
+        With the cylinder forces and the commands kept: room for the cosines and sines of the
+        three cylinder joints' angles at each sample (and whether its other outputs are
+        finite), from which the forces are computed after the loop (bit for bit the loop's,
+        about 0.2 ms less per paper-dig run); None computes them in it.
 
     Returns (N run, Q, QD, QDD, TAU, CMD, F (N, 3) cylinder forces, FS (N, 2) tip force in the
     digging plane, PV (N,) payload volume, ST (stats_layout) outcome statistics).
