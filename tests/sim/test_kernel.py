@@ -195,6 +195,67 @@ def test_kernel_series_are_writable_and_disjoint(mini, requires_numba):
             assert not np.any(r.soil_force)  # zeroed, not left as the block's old contents
 
 
+@pytest.mark.parametrize("case", ["limits and stops act", "limits off", "batch of 3",
+                                  "soil mckyes", "4-DOF"])  # fmt: skip
+def test_cylinder_forces_after_the_loop_equal_the_loops(case, request, monkeypatch,
+                                                          requires_numba):  # fmt: skip
+    """simulate's kernel computes the recorded cylinder forces after its loop from the stage-1
+    cosines and sines it kept (codegen.run_fast(cs=...)); the loop computing them at every
+    sample (cs=None, as backhoe.env's steps do) gives every series bit for bit the same, where
+    the relief limits clip (and with them off) too."""
+    name, cycle, kw, _ = CASES["limits and stops act" if case == "limits off" else case]
+    m = request.getfixturevalue(name)
+    kw = {k: v(m) if callable(v) and k in ("model", "q0") else v for k, v in kw.items()}
+    if case == "limits off":
+        kw["force_limits"] = False
+    late = backhoe.simulate(m, cycle, dt=1e-2, fast=True, **kw)
+    run_fast, seen = codegen.run_fast, []
+
+    def in_loop(*args, cs=None, **kwargs):
+        seen.append(cs is not None)
+        return run_fast(*args, **kwargs)
+
+    monkeypatch.setattr(codegen, "run_fast", in_loop)
+    loop = backhoe.simulate(m, cycle, dt=1e-2, fast=True, **kw)
+    assert seen and all(seen)  # the late path was the one taken
+    assert np.abs(loop.cylinder_force).max() > 1e3
+    for k in backhoe.sim.setup.RECORDABLE:
+        np.testing.assert_array_equal(getattr(late, k), getattr(loop, k), err_msg=k)
+    _same_outcomes(late.outcomes, loop.outcomes)
+    seen.clear()  # without the commands kept, the forces are the loop's
+    alone = backhoe.simulate(m, cycle, dt=1e-2, fast=True, record=["cylinder_force"], **kw)
+    assert seen and not any(seen) and alone.tau_command is None
+    np.testing.assert_array_equal(alone.cylinder_force, late.cylinder_force)
+
+
+def test_forces_after_the_loop_are_the_arms_and_count_non_finite_samples_once(mini, rng,
+                                                                               requires_numba):  # fmt: skip
+    """The generated module's `forces` (the cylinder forces after the loop): u / ds with ds the
+    moment arms of arms.cylinder_state_cs at the kept cosines and sines, clipped to [-pull,
+    push] with the limits on; a sample whose force is not finite adds to the non-finite count
+    only when the loop found its other outputs finite (CS[6] = 1), so it counts once."""
+    mod = sys.modules[codegen.build(mini).kernel.py_func.__module__]
+    N, lo_hi = 50, backhoe.joint_limits(mini)
+    ang = rng.uniform(lo_hi[:, 0], lo_hi[:, 1], (N, 3)) + mini.theta_offset
+    CS = np.empty((7, N))
+    CS[0:6:2], CS[1:6:2], CS[6] = np.cos(ang).T, np.sin(ang).T, 1.0
+    geo, cyl = arms.geometry(mini), mini.hydraulics.cylinders
+    push, pull = (np.array([getattr(c, f"{x}_capacity") for c in cyl]) for x in ("push", "pull"))
+    ds = np.array([arms.moment_arms_cs(*CS[:6, i], geo) for i in range(N)])
+    CMD = rng.uniform(-2, 2, (N, 3)) * push * np.abs(ds)  # beyond capacity now and then
+    CS[0, 7] = np.nan  # a non-finite force, the rest of the sample finite: counted
+    CS[0, 9], CS[6, 9] = np.nan, 0.0  # the loop counted this sample already
+    for limits in (True, False):
+        F, ST = np.zeros((N, 3)), np.zeros(11)
+        mod.forces(CS, CMD, F, ST, geo, push, pull, limits, N)
+        w = CMD / ds
+        want = np.clip(w, -pull, push) if limits else w
+        ok = np.isfinite(CS[:6]).all(axis=0)
+        np.testing.assert_allclose(F[ok], want[ok], rtol=1e-12)
+        assert np.isnan(F[[7, 9], 0]).all() and ST[10] == 1 and not ST[:10].any()
+        assert limits == bool((np.abs(w[ok] - want[ok]) > 0).any())  # the clip acted
+
+
 def _recording_of(r):
     """The Recording of a kernel run's result, without the kernel's statistics."""
     one = r.q.ndim == 2
