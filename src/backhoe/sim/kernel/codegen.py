@@ -5,8 +5,8 @@ relief-pressure force limits, joint-space end-stops and friction, no noise; cycl
 Everything in the loop is generated as straight-line code on scalars for the machine at hand
 and compiled with numba: the closed forms (M and C qd + G from the Lagrange-Euler derivation,
 with the numbers substituted and common subexpressions eliminated, printed by
-:func:`backhoe.dynamics.lagrange.function_source`), the solve for qdd (the adjugate for 3 joints
-and for the last 3 of a swing decoupled in M, else Gaussian elimination), and the
+:func:`backhoe.dynamics.lagrange.function_source`), the solve for qdd (the adjugate for 3 joints,
+else Gaussian elimination), and the
 RK4 stages, unrolled over the joints. Scalars stay in registers, which is what makes a step cost
 well under a microsecond; the same loop over small arrays ran 2-3 times slower. The moment arms
 (:mod:`.arms`) and the soil (:mod:`.soil`) are numba ``register_jitable`` functions the
@@ -23,7 +23,6 @@ it is compiled in memory.
 from __future__ import annotations
 
 import functools
-import re
 from collections import namedtuple
 from dataclasses import dataclass
 from pathlib import Path
@@ -364,17 +363,7 @@ def _kernel_source(
             emit(ind, *_CRAMER3.format(a0=a.format(j=0), a1=a.format(j=1),
                                        a2=a.format(j=2)).strip().splitlines())  # fmt: skip
             return
-        # a swing decoupled in M (its rows and columns zero against the last three joints'):
-        # the last three by the adjugate as for 3 joints (one division), the first k below
-        split = all((r, c) in zeros for r in range(k) for c in range(k, n)) and not any(
-            (r, c) in zeros for r in range(k, n) for c in range(k, n)
-        )
-        if split:
-            cramer = re.sub(r"A(\d)(\d)", lambda x: f"A{int(x[1]) + k}{int(x[2]) + k}", _CRAMER3)
-            cramer = re.sub(r"\be(\d)\b", lambda x: f"e{int(x[1]) + k}", cramer)
-            emit(ind, *cramer.format(**{f"a{c}": a.format(j=k + c) for c in C3}).strip()
-                 .splitlines())  # fmt: skip
-        _eliminate(emit, ind, a, range(k) if split else J, zeros)
+        _eliminate(emit, ind, a, J, zeros)
 
     outs = ", ".join(KernelOut._fields)
     emit(0, "@_jit", "def run(a, out):")
