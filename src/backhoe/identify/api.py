@@ -1,0 +1,320 @@
+"""`identify`: a machine's base, and optionally physically consistent, parameters from a log.
+
+The pipeline: read the log (:mod:`backhoe.identify.log`), filter angles and torques with the
+same zero-phase filter and differentiate (:mod:`backhoe.identify.signals`), build the regressor
+with friction (:mod:`backhoe.identify.regressor`), fit the base parameters by ordinary then
+weighted least squares (:mod:`backhoe.identify.fit`), optionally the consistent standard
+parameters by SDP (:mod:`backhoe.identify.consistent`), and form the identified machine.
+
+Standard parameters of the plain least-squares fit: the base parameters fix only b combinations
+of the p standard ones, so the identified machine takes the machine file's values moved by the
+smallest change, in scaled units (:func:`~backhoe.identify.consistent.parameter_scales`), that
+reproduces the fitted beta exactly (:func:`~backhoe.identify.consistent.standard_from_base`).
+That machine may be non-physical; then it is not formed (``identified`` is None, the report says
+why) and the consistent fit is the remedy.
+
+``success`` is true when every base parameter was identified (full numerical rank), the
+identified machine is physical and, for the consistent fit, the solver reports "optimal".
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from backhoe.errors import BackhoeError, InputError
+from backhoe.identify.base import BaseParameters, base_parameters
+from backhoe.identify.consistent import (
+    REGULARISATION,
+    ConsistentFit,
+    consistent_fit,
+    parameter_scales,
+    physical_violations,
+    standard_from_base,
+)
+from backhoe.identify.fit import RANK_TOL, BaseFit, IdentificationWarning, fit_base
+from backhoe.identify.log import MachineLog, read_log
+from backhoe.identify.parameters import (
+    machine_with_parameters,
+    parameter_names,
+    standard_parameters,
+)
+from backhoe.identify.regressor import regressor
+from backhoe.identify.signals import filter_log
+from backhoe.machines import load_machine
+from backhoe.model.machine import Machine
+
+__all__ = ["Identification", "identify", "identify_samples"]
+
+
+@dataclass(frozen=True, eq=False)
+class Identification:
+    """The result of :func:`identify`.
+
+    Attributes
+    ----------
+    machine : Machine
+        The prior machine (the machine file's parameters; its geometry is the model's).
+    friction : {"joint", "cylinder"} or None
+        The friction model fitted with the inertial parameters.
+    base : BaseParameters
+        The base parameters (names, expressions, beta = matrix @ pi).
+    ols, wls : BaseFit
+        The ordinary and the weighted least-squares fits.
+    consistent : ConsistentFit or None
+        The physically consistent fit (``consistent=True``).
+    names : tuple of str, (p,)
+        The standard parameters.
+    prior, pi : ndarray, (p,)
+        The machine file's standard parameters and the identified ones (SI).
+    identified : Machine or None
+        The machine with ``pi``; None when ``pi`` is not physical (``violations``).
+    violations : tuple of str
+        What is not physical in ``pi`` (empty when it is).
+    t : ndarray, (N,)
+        Sample times [s] of the samples fitted.
+    tau : ndarray, (N, n)
+        Measured (filtered) joint torques [N m].
+    predicted : ndarray, (N, n)
+        Torques of ``pi`` at the samples, ``Y pi`` [N m].
+    messages : tuple of str
+        Warnings raised on the way (also issued as :class:`IdentificationWarning`).
+    settings : dict
+        What the run used (cut-off, tolerance, regularisation, log name, samples).
+    """
+
+    machine: object
+    friction: str | None
+    base: BaseParameters
+    ols: BaseFit
+    wls: BaseFit
+    consistent: ConsistentFit | None
+    names: tuple[str, ...]
+    prior: np.ndarray
+    pi: np.ndarray
+    identified: object | None
+    violations: tuple[str, ...]
+    t: np.ndarray
+    tau: np.ndarray
+    predicted: np.ndarray
+    messages: tuple[str, ...] = ()
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def full_rank(self) -> bool:
+        return self.wls.rank == len(self.base.names)
+
+    @property
+    def success(self) -> bool:
+        """Full rank, a physical identified machine, and an optimal SDP when one was solved."""
+        solved = self.consistent is None or self.consistent.solved
+        return self.full_rank and not self.violations and solved
+
+    @property
+    def residual_rms(self) -> np.ndarray:
+        """Per-joint RMS of tau - Y pi, (n,) [N m] (the identified parameters')."""
+        return np.sqrt(np.mean((self.tau - self.predicted) ** 2, axis=0))
+
+    def base_of(self, pi) -> np.ndarray:
+        """beta = K pi, (b,), of standard parameters pi (p,)."""
+        return self.base.matrix @ np.asarray(pi, dtype=float)
+
+    def predict(self, q, qd, qdd) -> np.ndarray:
+        """Joint torques (N, n) [N m] of the identified parameters at (q, qd, qdd) (N, n)
+        [rad, rad/s, rad/s^2]: inverse dynamics plus the fitted friction."""
+        return regressor(self.machine, q, qd, qdd, friction=self.friction) @ self.pi
+
+    def consistency_sigma(self) -> float | None:
+        """max_k |(K pi_consistent - beta_wls)_k| / std_k over the fitted base parameters:
+        how far, in the weighted fit's standard deviations, the consistent fit's base
+        parameters are from the weighted fit (None without a consistent fit)."""
+        if self.consistent is None:
+            return None
+        f = self.wls.fitted
+        d = np.abs(self.base_of(self.consistent.pi) - self.wls.beta)[f]
+        return float(np.max(d / np.where(self.wls.std[f] > 0, self.wls.std[f], np.inf)))
+
+
+def identify_samples(
+    machine,
+    q,
+    qd,
+    qdd,
+    tau,
+    *,
+    t=None,
+    consistent: bool = False,
+    friction: str | None = "joint",
+    tol: float = RANK_TOL,
+    regularisation: float = REGULARISATION,
+    settings: dict | None = None,
+) -> Identification:
+    """Identify from prepared samples (filtered angles, their derivatives, filtered torques).
+
+    Parameters
+    ----------
+    machine : Machine
+        The prior machine (its geometry and the machine file's parameters).
+    q, qd, qdd : array_like, (N, n)
+        Joint angles [rad], rates [rad/s], accelerations [rad/s^2].
+    tau : array_like, (N, n)
+        Joint torques [N m] the actuators apply.
+    t : array_like, (N,), or None
+        Sample times [s] (for the report's figures; None: the sample index).
+    consistent : bool
+        Also solve the physically consistent SDP (needs the extra 'identify', cvxpy).
+    friction : {"joint", "cylinder"} or None
+        Friction model fitted with the inertial parameters.
+    tol : float
+        Relative pivot tolerance of the rank decision (:data:`backhoe.identify.fit.RANK_TOL`).
+    regularisation : float
+        Weight of the consistent fit's prior term (:mod:`backhoe.identify.consistent`).
+
+    Returns
+    -------
+    Identification
+    """
+    names = parameter_names(machine, friction=friction)
+    prior = standard_parameters(machine, friction=friction)
+    Y = regressor(machine, q, qd, qdd, friction=friction)
+    tau = np.asarray(tau, dtype=float)
+    if Y.ndim != 3 or tau.shape != Y.shape[:2]:
+        raise InputError(f"tau: expected shape {Y.shape[:2]} like q; got {tau.shape}")
+    base = base_parameters(machine, friction=friction)
+    Yb = Y[..., base.columns]
+    ols, wls = fit_base(
+        Yb, tau, names=base.names, expressions=base.expressions, prior=base.matrix @ prior,
+        tol=tol, warn=False,
+    )  # fmt: skip
+    messages = []
+    if wls.rank < len(base.names):
+        messages.append(
+            f"the log excites only {wls.rank} of {len(base.names)} base parameter combinations "
+            f"(pivot tolerance {tol:g}); held at the machine file's values, not fitted: "
+            + "; ".join(wls.unidentifiable)
+        )
+    scales = parameter_scales(machine, names, Y, tau)
+    cfit = None
+    if consistent:
+        cfit = consistent_fit(
+            Y, tau, names=names, prior=prior, sigma=wls.joint_sigma, scales=scales,
+            regularisation=regularisation,
+        )  # fmt: skip
+        pi = cfit.pi
+        if not cfit.solved:
+            messages.append(f"the consistent fit's solver ended with status '{cfit.status}'")
+    else:
+        pi = standard_from_base(base.matrix, wls.beta, prior, scales)
+    violations = tuple(physical_violations(names, pi))
+    identified = None
+    if violations:
+        messages.append(
+            "the identified standard parameters are not physical ("
+            + "; ".join(violations)
+            + "): no machine file written; the consistent fit (--consistent) keeps them physical"
+        )
+    else:
+        try:
+            identified = machine_with_parameters(machine, pi, friction=friction)
+        except BackhoeError as err:  # a check of the parameters' module beyond ours
+            violations = (str(err),)
+            messages.append(f"the identified parameters do not form a machine: {err}")
+    for text in messages:
+        warnings.warn(text, IdentificationWarning, stacklevel=2)
+    N = tau.shape[0]
+    return Identification(
+        machine=machine,
+        friction=friction,
+        base=base,
+        ols=ols,
+        wls=wls,
+        consistent=cfit,
+        names=names,
+        prior=prior,
+        pi=pi,
+        identified=identified,
+        violations=violations,
+        t=np.arange(N, dtype=float) if t is None else np.asarray(t, dtype=float),
+        tau=tau,
+        predicted=Y @ pi,
+        messages=tuple(messages),
+        settings={
+            "friction": friction,
+            "rank_tolerance": tol,
+            "regularisation": regularisation if consistent else None,
+            "samples": N,
+            **(settings or {}),
+        },
+    )
+
+
+def identify(
+    machine,
+    log,
+    *,
+    columns=None,
+    consistent: bool = False,
+    friction: str | None = "joint",
+    cutoff_hz: float | None = None,
+    decimate: int | None = None,
+    tol: float = RANK_TOL,
+    regularisation: float = REGULARISATION,
+) -> Identification:
+    """Identify a machine's parameters from a log of its motion and actuator pressures.
+
+    Parameters
+    ----------
+    machine : Machine or str
+        The prior machine (a :class:`Machine`, a preset name or a machine file's path): its
+        geometry, and the parameters the fit starts from and is regularised toward.
+    log : str, Path or MachineLog
+        A CSV or Parquet log (:func:`backhoe.identify.log.read_log`) or one already read.
+    columns : ColumnMap, str, Path or None
+        The log's column map (TOML); None for backhoe's own column names.
+    consistent : bool
+        Also fit physically consistent standard parameters by SDP (extra 'identify').
+    friction : {"joint", "cylinder"} or None
+        Friction fitted with the inertial parameters (viscous and smoothed Coulomb).
+    cutoff_hz : float or None
+        Low-pass cut-off [Hz] of angles and torques alike; None for the default rule
+        (:mod:`backhoe.identify.signals`: 5 times the angles' bandwidth).
+    decimate : int or None
+        Keep every k-th filtered sample; None for the largest k the cut-off allows,
+        floor(fs / (2 f_c)), so that the kept residuals are close to uncorrelated and the
+        standard deviations honest (Gautier's parallel decimation).
+    tol : float
+        Relative pivot tolerance of the rank decision.
+    regularisation : float
+        Weight of the consistent fit's prior term.
+
+    Returns
+    -------
+    Identification
+    """
+    if not isinstance(machine, Machine):
+        machine = load_machine(machine)
+    machine.require_mass_properties("identification (the prior and the regulariser)")
+    if not isinstance(log, MachineLog):
+        log = read_log(log, machine, columns)
+    if decimate is None:
+        first = filter_log(log, cutoff=cutoff_hz)
+        decimate = max(1, int(first.fs // (2 * first.cutoff)))
+        cutoff_hz = first.cutoff
+    f = filter_log(log, cutoff=cutoff_hz, decimate=decimate)
+    settings = {
+        "log": log.name,
+        "log_source": log.source,
+        "cutoff_hz": f.cutoff,
+        "bandwidth_hz": None if np.isnan(f.bandwidth) else f.bandwidth,
+        "sample_rate_hz": f.fs,
+        "decimate": f.decimate,
+        "edge_samples": f.edge,
+        "filter_order": f.order,
+        "log_samples": int(log.t.size),
+    }
+    return identify_samples(
+        machine, f.q, f.qd, f.qdd, f.tau, t=f.t, consistent=consistent, friction=friction,
+        tol=tol, regularisation=regularisation, settings=settings,
+    )  # fmt: skip
