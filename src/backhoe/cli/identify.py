@@ -19,8 +19,8 @@ import warnings
 from backhoe.cli.common import out_dir
 from backhoe.errors import InputError, MachineFileError
 from backhoe.identify.api import identify
-from backhoe.identify.fit import RANK_TOL, IdentificationWarning
 from backhoe.identify.consistent import REGULARISATION
+from backhoe.identify.fit import RANK_TOL, IdentificationWarning
 from backhoe.machines import machine_from_dict
 from backhoe.model.files import preset_folder, read_toml
 from backhoe.report.identification import write_identification
