@@ -42,7 +42,7 @@ from backhoe.identify.parameters import (
     standard_parameters,
 )
 from backhoe.identify.regressor import regressor
-from backhoe.identify.signals import filter_log
+from backhoe.identify.signals import filter_log, lowpass
 from backhoe.machines import load_machine
 from backhoe.model.machine import Machine
 
@@ -150,6 +150,7 @@ def identify_samples(
     tol: float = RANK_TOL,
     regularisation: float = REGULARISATION,
     settings: dict | None = None,
+    Y=None,
 ) -> Identification:
     """Identify from prepared samples (filtered angles, their derivatives, filtered torques).
 
@@ -171,6 +172,11 @@ def identify_samples(
         Relative pivot tolerance of the rank decision (:data:`backhoe.identify.fit.RANK_TOL`).
     regularisation : float
         Weight of the consistent fit's prior term (:mod:`backhoe.identify.consistent`).
+    settings : dict or None
+        Extra entries for the report's settings (the log, the filter).
+    Y : array_like, (N, n, p), or None
+        The regressor at the samples when the caller filtered it (:func:`identify`); None
+        builds it from (q, qd, qdd).
 
     Returns
     -------
@@ -178,7 +184,7 @@ def identify_samples(
     """
     names = parameter_names(machine, friction=friction)
     prior = standard_parameters(machine, friction=friction)
-    Y = regressor(machine, q, qd, qdd, friction=friction)
+    Y = regressor(machine, q, qd, qdd, friction=friction) if Y is None else np.asarray(Y, float)
     tau = np.asarray(tau, dtype=float)
     if Y.ndim != 3 or tau.shape != Y.shape[:2]:
         raise InputError(f"tau: expected shape {Y.shape[:2]} like q; got {tau.shape}")
@@ -298,23 +304,56 @@ def identify(
     machine.require_mass_properties("identification (the prior and the regulariser)")
     if not isinstance(log, MachineLog):
         log = read_log(log, machine, columns)
+    f = filter_log(log, cutoff=cutoff_hz)
     if decimate is None:
-        first = filter_log(log, cutoff=cutoff_hz)
-        decimate = max(1, int(first.fs // (2 * first.cutoff)))
-        cutoff_hz = first.cutoff
-    f = filter_log(log, cutoff=cutoff_hz, decimate=decimate)
+        decimate = max(1, int(f.fs // (2 * f.cutoff)))
+    if isinstance(decimate, bool) or not (isinstance(decimate, int) and decimate >= 1):
+        raise InputError(f"`decimate` must be an integer >= 1; got {decimate!r}")
+    if f.cutoff > f.fs / (2 * decimate):
+        raise InputError(
+            f"`decimate` = {decimate}: the kept rate {f.fs / decimate:.6g} Hz would alias the "
+            f"cut-off {f.cutoff:.6g} Hz; expected decimate <= fs / (2 cutoff)"
+        )
+    Y, keep = _parallel_filtered_regressor(machine, f, friction, decimate)
     settings = {
         "log": log.name,
         "log_source": log.source,
         "cutoff_hz": f.cutoff,
         "bandwidth_hz": None if np.isnan(f.bandwidth) else f.bandwidth,
         "sample_rate_hz": f.fs,
-        "decimate": f.decimate,
+        "decimate": decimate,
         "edge_samples": f.edge,
         "filter_order": f.order,
         "log_samples": int(log.t.size),
     }
+    q, qd, qdd, tau, t = (x[keep] for x in (f.q, f.qd, f.qdd, f.tau, f.t))
     return identify_samples(
-        machine, f.q, f.qd, f.qdd, f.tau, t=f.t, consistent=consistent, friction=friction,
-        tol=tol, regularisation=regularisation, settings=settings,
+        machine, q, qd, qdd, tau, t=t, consistent=consistent, friction=friction,
+        tol=tol, regularisation=regularisation, settings=settings, Y=Y[keep],
     )  # fmt: skip
+
+
+def _parallel_filtered_regressor(machine, f, friction, decimate):
+    """The regressor at the filtered samples, its Coulomb columns low-passed like the torques.
+
+    tanh(qd / eps) of the filtered rate keeps the step at each reversal that the filtered
+    torque no longer has, which biases fc down and fv up; filtering those columns with the
+    torques' filter (Gautier's parallel filtering) removes that. The other columns are
+    polynomial in the filtered signals and already band-limited. The filter's start-up
+    transient costs another ``f.edge`` samples at each end; then every `decimate`-th sample.
+    Returns (Y (M, n, p), keep: the slice of the kept samples).
+    """
+    Y = regressor(machine, f.q, f.qd, f.qdd, friction=friction)
+    names = parameter_names(machine, friction=friction)
+    coulomb = [k for k, name in enumerate(names) if name.endswith(".fc")]
+    M = f.t.size
+    keep = slice(0, M, decimate)
+    if coulomb:
+        Y[..., coulomb] = lowpass(Y[..., coulomb], f.fs, f.cutoff, order=f.order)
+        keep = slice(f.edge, M - f.edge, decimate)
+    if len(range(*keep.indices(M))) < 2:
+        raise InputError(
+            f"the log keeps {len(range(*keep.indices(M)))} samples after filtering ({M} filtered, "
+            f"{f.edge} more dropped at each end); expected a longer log or a higher cut-off"
+        )
+    return Y, keep
