@@ -21,6 +21,7 @@ from backhoe.cli import (
     dynamics,
     export,
     hydraulics,
+    identify,
     lift,
     report,
     simulate,
@@ -50,6 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
         lift,
         report,
         export,
+        identify,
     ):
         group.add_parsers(sub)
     return p

@@ -19,6 +19,7 @@ identified machine is physical and, for the consistent fit, the solver reports "
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass, field
 
@@ -46,7 +47,13 @@ from backhoe.identify.signals import filter_log, lowpass
 from backhoe.machines import load_machine
 from backhoe.model.machine import Machine
 
-__all__ = ["Identification", "identify", "identify_samples"]
+__all__ = ["Identification", "identify", "identify_samples", "held_joints", "HELD_RANGE"]
+
+# rad: a joint whose (filtered) angle spans less than this peak to peak did not move; what is
+# left is sensor noise, whose rate and acceleration would feed noise (and the Coulomb sign of
+# noise) into the regressor as if they were excitation. 1 mrad is 10 encoder-noise sigmas
+# (1e-4 rad) before the filter and far below any motion a log is meant to excite.
+HELD_RANGE = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -151,6 +158,7 @@ def identify_samples(
     regularisation: float = REGULARISATION,
     settings: dict | None = None,
     Y=None,
+    held_range: float = HELD_RANGE,
 ) -> Identification:
     """Identify from prepared samples (filtered angles, their derivatives, filtered torques).
 
@@ -177,6 +185,8 @@ def identify_samples(
     Y : array_like, (N, n, p), or None
         The regressor at the samples when the caller filtered it (:func:`identify`); None
         builds it from (q, qd, qdd).
+    held_range : float
+        Joints whose angle spans less than this [rad] are held (:func:`held_joints`).
 
     Returns
     -------
@@ -184,7 +194,11 @@ def identify_samples(
     """
     names = parameter_names(machine, friction=friction)
     prior = standard_parameters(machine, friction=friction)
-    Y = regressor(machine, q, qd, qdd, friction=friction) if Y is None else np.asarray(Y, float)
+    held = held_joints(q, held_range)
+    if Y is None:
+        q, qd, qdd = _held_still(q, qd, qdd, held)
+        Y = regressor(machine, q, qd, qdd, friction=friction)
+    Y = np.asarray(Y, dtype=float)
     tau = np.asarray(tau, dtype=float)
     if Y.ndim != 3 or tau.shape != Y.shape[:2]:
         raise InputError(f"tau: expected shape {Y.shape[:2]} like q; got {tau.shape}")
@@ -194,7 +208,11 @@ def identify_samples(
         Yb, tau, names=base.names, expressions=base.expressions, prior=base.matrix @ prior,
         tol=tol, warn=False,
     )  # fmt: skip
-    messages = []
+    messages = [
+        f"joint {machine.joint_names[j]} spans {np.ptp(q[:, j]):.3g} rad, less than {held_range:g} "
+        "rad: treated as held still (rate and acceleration zero; the rest is sensor noise)"
+        for j in held
+    ]
     if wls.rank < len(base.names):
         messages.append(
             f"the log excites only {wls.rank} of {len(base.names)} base parameter combinations "
@@ -314,7 +332,10 @@ def identify(
             f"`decimate` = {decimate}: the kept rate {f.fs / decimate:.6g} Hz would alias the "
             f"cut-off {f.cutoff:.6g} Hz; expected decimate <= fs / (2 cutoff)"
         )
-    Y, keep = _parallel_filtered_regressor(machine, f, friction, decimate)
+    q, qd, qdd = _held_still(f.q, f.qd, f.qdd, held_joints(f.q, HELD_RANGE))
+    Y, keep = _parallel_filtered_regressor(
+        machine, dataclasses.replace(f, q=q, qd=qd, qdd=qdd), friction, decimate
+    )
     settings = {
         "log": log.name,
         "log_source": log.source,
@@ -326,11 +347,26 @@ def identify(
         "filter_order": f.order,
         "log_samples": int(log.t.size),
     }
+    # the samples as filtered (the held test and the report see the logged motion); Y is held
     q, qd, qdd, tau, t = (x[keep] for x in (f.q, f.qd, f.qdd, f.tau, f.t))
     return identify_samples(
         machine, q, qd, qdd, tau, t=t, consistent=consistent, friction=friction,
         tol=tol, regularisation=regularisation, settings=settings, Y=Y[keep],
     )  # fmt: skip
+
+
+def held_joints(q, held_range: float = HELD_RANGE) -> tuple[int, ...]:
+    """Indices of the joints whose angles q (N, n) [rad] span less than `held_range` [rad]."""
+    q = np.asarray(q, dtype=float)
+    return tuple(int(j) for j in np.flatnonzero(np.ptp(q, axis=0) < held_range))
+
+
+def _held_still(q, qd, qdd, held):
+    """Copies with each held joint at its mean angle and zero rate and acceleration."""
+    q, qd, qdd = (np.array(x, dtype=float) for x in (q, qd, qdd))
+    for j in held:
+        q[:, j], qd[:, j], qdd[:, j] = q[:, j].mean(), 0.0, 0.0
+    return q, qd, qdd
 
 
 def _parallel_filtered_regressor(machine, f, friction, decimate):

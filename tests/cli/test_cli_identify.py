@@ -1,0 +1,122 @@
+"""``backhoe identify``: exit codes, the files written, and one-line errors (exit 2).
+
+Logs are simulated (identify.synthetic) from a perturbed mini-backhoe with joint friction,
+20 s at 100 Hz with encoder-class angle noise (1e-4 rad) and 1 bar pressure noise.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import backhoe
+from backhoe.cli.main import main
+from backhoe.identify.synthetic import joint_friction, perturbed_machine, synthetic_log
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _multisine(machine, hold=None, fs=100.0, T=20.0):
+    lim = backhoe.joint_limits(machine)
+    t = np.arange(0.0, T, 1.0 / fs)
+    mid, amp = lim.mean(axis=1), 0.35 * (lim[:, 1] - lim[:, 0])
+    q, qd, qdd = (np.zeros((t.size, machine.n)) for _ in range(3))
+    for j in range(machine.n):
+        for k, f in enumerate((0.23, 0.51, 0.89)):
+            a, w, ph = amp[j] / 3, 2 * np.pi * f * (1 + 0.17 * j), 1.3 * k + j
+            q[:, j] += a * np.sin(w * t + ph)
+            qd[:, j] += a * w * np.cos(w * t + ph)
+            qdd[:, j] -= a * w * w * np.sin(w * t + ph)
+        q[:, j] += mid[j]
+    if hold is not None:
+        q[:, hold], qd[:, hold], qdd[:, hold] = mid[hold], 0.0, 0.0
+    return t, q, qd, qdd
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory):
+    prior = backhoe.load_machine("mini-backhoe")
+    truth = perturbed_machine(prior, seed=5).replace(
+        friction_viscous=np.array([250.0, 120.0, 60.0]),
+        friction_coulomb=np.array([180.0, 90.0, 40.0]),
+    )
+    d = tmp_path_factory.mktemp("logs")
+    out = {}
+    for name, hold in (("good", None), ("held", 0)):
+        out[name] = synthetic_log(
+            d / f"{name}.csv", truth, _multisine(prior, hold), friction=joint_friction(truth),
+            angle_noise=1e-4, pressure_noise=1e5, seed=2,
+        ).path  # fmt: skip
+    return out
+
+
+def test_consistent_run_writes_everything_and_succeeds(logs, tmp_path, capsys):
+    out = tmp_path / "fit"
+    argv = ["identify", "--machine", "mini-backhoe", "--log", str(logs["good"]), "--out", str(out), "--consistent"]
+    assert main(argv=argv) == 0
+    text = capsys.readouterr().out
+    assert text.splitlines()[0] == "identification of mini-backhoe: succeeded"
+    for name in ("machine.toml", "report.json", "report.md", "torques.png", "parameters.png"):
+        assert (out / name).is_file(), name
+    assert (out / "torques.png").read_bytes()[:8] == PNG
+    report = json.loads((out / "report.json").read_text())
+    assert report["success"] and report["rank"] == report["base_parameters_count"] == 15
+    assert report["consistent"]["status"] == "optimal"
+    md = (out / "report.md").read_text()
+    assert md.startswith("# Identification of mini-backhoe: succeeded")
+    # the written machine file loads, with the identified masses and friction
+    m = backhoe.load_machine(str(out / "machine.toml"))
+    std = {r["name"]: r["identified"] for r in report["standard_parameters"]}
+    np.testing.assert_allclose(m.mass, [std[f"{k}.m"] for k in m.link_names], rtol=1e-12)
+    np.testing.assert_allclose(m.friction_coulomb, [std[f"{k}.fc"] for k in m.link_names], rtol=1e-12)
+    assert m.hydraulics is not None and m.circuit is not None  # the rest of the file kept
+
+
+def test_held_joint_exits_3_naming_combinations(logs, tmp_path, capsys):
+    out = tmp_path / "held"
+    argv = ["identify", "--machine", "mini-backhoe", "--log", str(logs["held"]), "--out", str(out), "--no-figures"]
+    assert main(argv=argv) == 3
+    cap = capsys.readouterr()
+    assert cap.out.startswith("identification of mini-backhoe: FAILED")
+    assert "boom.fv" in cap.err and "not fitted" in cap.err
+    report = json.loads((out / "report.json").read_text())
+    assert not report["success"] and "boom.fc" in report["unidentifiable"]
+
+
+@pytest.mark.parametrize(
+    "extra, needle",
+    [
+        (["--log", "missing.csv"], "missing.csv"),
+        (["--cutoff-hz", "-1"], "--cutoff-hz"),
+        (["--rank-tol", "2"], "--rank-tol"),
+        (["--decimate", "0"], "--decimate"),
+        (["--machine", "no-such-machine"], "no-such-machine"),
+        (["--friction", "stiction"], "--friction"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(logs, tmp_path, capsys, extra, needle):
+    argv = ["identify", "--machine", "mini-backhoe", "--log", str(logs["good"]), "--out", str(tmp_path / "x")]
+    for i in range(0, len(extra), 2):
+        flag = extra[i]
+        if flag in argv:
+            argv[argv.index(flag) + 1] = extra[i + 1]
+        else:
+            argv += extra[i : i + 2]
+    with pytest.raises(SystemExit) if needle == "--friction" else _nothing() as exc:
+        code = main(argv=argv)
+    if needle == "--friction":
+        assert exc.value.code == 2
+        return
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err and err.startswith("backhoe: error:")
+
+
+class _nothing:
+    def __enter__(self):
+        return None
+
+    def __exit__(self, *exc):
+        return False

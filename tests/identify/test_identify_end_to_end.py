@@ -1,0 +1,139 @@
+"""Issue 16 section 3: identification of a perturbed machine from a simulated log.
+
+The "true" machine is the mini-backhoe preset with masses +-30 %, COMs shifted up to 5 cm and
+inertias scaled +-30 % (identify.synthetic.perturbed_machine), and joint friction the preset
+does not have (viscous and Coulomb, values below). The log: a multi-sine within the
+stroke-derived joint limits at 200 Hz for 40 s, angle noise 1e-4 rad (an encoder-class sensor)
+and chamber pressure noise 1 bar (0.5 % of a 200-bar transducer), through the same chamber
+split and moment arms the reader inverts. The prior is the preset itself (friction zero).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import backhoe
+from backhoe.identify.api import identify, identify_samples
+from backhoe.identify.base import base_parameters
+from backhoe.identify.consistent import physical_violations
+from backhoe.identify.fit import IdentificationWarning
+from backhoe.identify.parameters import machine_with_parameters, standard_parameters
+from backhoe.identify.synthetic import joint_friction, perturbed_machine, synthetic_log
+
+ANGLE_NOISE = 1e-4  # rad, encoder class
+PRESSURE_NOISE = 1e5  # Pa: 1 bar, 0.5 % of a 200-bar transducer's full scale
+FV = np.array([250.0, 120.0, 60.0])  # N m s/rad, true joint viscous friction (chosen)
+FC = np.array([180.0, 90.0, 40.0])  # N m, true joint Coulomb friction (chosen)
+
+
+def multisine(machine, *, fs=200.0, T=40.0, seed=0, hold=None):
+    """(t, q, qd, qdd): three sines per joint within 70 % of the stroke-derived joint range."""
+    lim = backhoe.joint_limits(machine)
+    t = np.arange(0.0, T, 1.0 / fs)
+    rng = np.random.default_rng(seed)
+    mid, amp = lim.mean(axis=1), 0.35 * (lim[:, 1] - lim[:, 0])
+    q, qd, qdd = (np.zeros((t.size, machine.n)) for _ in range(3))
+    for j in range(machine.n):
+        for f in (0.21, 0.47, 0.83):  # Hz
+            a, ph, w = amp[j] / 3, rng.uniform(0, 2 * np.pi), 2 * np.pi * f * (1 + 0.17 * j)
+            q[:, j] += a * np.sin(w * t + ph)
+            qd[:, j] += a * w * np.cos(w * t + ph)
+            qdd[:, j] -= a * w * w * np.sin(w * t + ph)
+        q[:, j] += mid[j]
+    if hold is not None:
+        q[:, hold], qd[:, hold], qdd[:, hold] = mid[hold], 0.0, 0.0
+    return t, q, qd, qdd
+
+
+@pytest.fixture(scope="module")
+def prior():
+    return backhoe.load_machine("mini-backhoe")
+
+
+@pytest.fixture(scope="module")
+def truth(prior):
+    m = perturbed_machine(prior, seed=3)
+    return m.replace(friction_viscous=FV, friction_coulomb=FC)
+
+
+@pytest.fixture(scope="module")
+def run(prior, truth, tmp_path_factory):
+    path = tmp_path_factory.mktemp("ident") / "run.csv"
+    log = synthetic_log(
+        path, truth, multisine(prior), friction=joint_friction(truth),
+        angle_noise=ANGLE_NOISE, pressure_noise=PRESSURE_NOISE, seed=1,
+    )  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IdentificationWarning)  # a good log warns of nothing
+        return identify(prior, log.path, consistent=True)
+
+
+def test_base_parameters_within_three_sigma(run, truth):
+    beta_true = run.base.matrix @ standard_parameters(truth, friction="joint")
+    assert run.full_rank
+    z = (run.wls.beta - beta_true) / run.wls.std
+    assert np.all(np.abs(z) < 3.0), dict(zip(run.base.names, np.round(z, 2), strict=True))
+    # and the fit is informative: the uncertainty is small against the prior's error
+    prior_beta = run.base.matrix @ run.prior
+    moved = np.abs(prior_beta - beta_true) > 10 * run.wls.std
+    assert moved.sum() >= 12
+
+
+def test_consistent_fit_is_physical_and_agrees_with_base_fit(run, prior, truth):
+    c = run.consistent
+    assert c.status == "optimal" and run.success
+    assert physical_violations(run.names, c.pi) == []
+    m = machine_with_parameters(prior, c.pi, friction="joint")  # raises if not a rigid body
+    for Ic in m.inertia:
+        ev = np.linalg.eigvalsh(Ic)
+        assert ev[0] > 0 and ev[0] + ev[1] >= ev[2]
+    assert np.all(m.friction_viscous >= 0) and np.all(m.friction_coulomb >= 0)
+    assert run.consistency_sigma() < 1.0  # K pi_c within 1 sigma of the weighted fit
+    beta_true = run.base.matrix @ standard_parameters(truth, friction="joint")
+    assert np.all(np.abs(run.base.matrix @ c.pi - beta_true) < 3 * run.wls.std)
+
+
+def test_identified_machine_predicts_another_cycle_within_noise(run, prior, truth):
+    # paper-dig is not the identification trajectory; the truth is the noise-free model
+    tr = backhoe.sample_cycle(prior, backhoe.load_cycle("paper-dig"), dt=0.01)
+    tau_true = backhoe.inverse_dynamics(truth, tr.q, tr.qd, tr.qdd) + joint_friction(truth).torque(
+        truth, tr.q, tr.qd
+    )
+    rms = lambda x: np.sqrt(np.mean(x**2, axis=0))  # noqa: E731
+    err = rms(run.predict(tr.q, tr.qd, tr.qdd) - tau_true)
+    assert np.all(err < run.wls.joint_sigma)  # below the torque noise the fit saw
+    prior_err = rms(backhoe.inverse_dynamics(prior, tr.q, tr.qd, tr.qdd) - tau_true)
+    assert np.all(err < 0.2 * prior_err)
+
+
+def _exact(prior, truth, traj):
+    t, q, qd, qdd = traj
+    tau = backhoe.inverse_dynamics(truth, q, qd, qdd) + joint_friction(truth).torque(truth, q, qd)
+    return t, q, qd, qdd, tau
+
+
+def test_exact_data_recover_base_parameters_to_1e8(prior, truth):
+    t, q, qd, qdd, tau = _exact(prior, truth, multisine(prior, fs=50.0, T=30.0))
+    r = identify_samples(prior, q, qd, qdd, tau, t=t)
+    beta_true = r.base.matrix @ standard_parameters(truth, friction="joint")
+    np.testing.assert_allclose(r.wls.beta, beta_true, rtol=1e-8)
+    np.testing.assert_allclose(r.ols.beta, beta_true, rtol=1e-8)
+
+
+def test_held_boom_warns_naming_the_combinations(prior, truth):
+    # boom held still: its own inertia never accelerates and its gravity moment is one constant
+    t, q, qd, qdd, tau = _exact(prior, truth, multisine(prior, fs=50.0, T=30.0, hold=0))
+    with pytest.warns(IdentificationWarning) as rec:
+        r = identify_samples(prior, q, qd, qdd, tau, t=t)
+    assert not r.full_rank and not r.success
+    held = r.wls.unidentifiable
+    expected = base_parameters(prior, friction="joint")
+    assert {"boom.fv", "boom.fc"} <= set(held)  # no boom motion: no boom friction
+    assert any("boom.Izz" in e for e in held)
+    text = " ".join(str(w.message) for w in rec)
+    assert all(e in text for e in held) and set(held) <= set(expected.expressions)
+    prior_beta = r.base.matrix @ r.prior
+    np.testing.assert_array_equal(r.wls.beta[~r.wls.fitted], prior_beta[~r.wls.fitted])
