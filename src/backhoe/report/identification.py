@@ -77,47 +77,52 @@ def report_markdown(data: dict) -> str:
 
 
 def _torques(plt, ident):
+    """Left: measured and identified torque per joint [kN m]; right: their difference [N m]
+    with +-1 the weighted fit's per-joint residual sigma."""
     m = ident.machine
-    fig, axes = plt.subplots(m.n, 1, figsize=(9, 2.4 * m.n), sharex=True, squeeze=False)
-    for i, ax in enumerate(axes[:, 0]):
-        ax.plot(ident.t, ident.tau[:, i] / 1e3, color="0.3", lw=1.6, label="measured")
-        ax.plot(
-            ident.t,
-            ident.predicted[:, i] / 1e3,
-            color=joint_color(m, i),
-            lw=1.0,
-            ls="--",
-            label="identified",
-        )
-        ax.plot(
-            ident.t,
-            (ident.tau[:, i] - ident.predicted[:, i]) / 1e3,
-            color="tab:red",
-            lw=0.6,
-            label="residual",
-        )
-        ax.set_title(
-            f"{m.joint_names[i]}: residual RMS {ident.residual_rms[i]:.3g} N m", fontsize=9
-        )
-        finish(ax, "torque [kN m]", legend=i == 0)
-    axes[-1, 0].set_xlabel("time t [s]")
+    fig, axes = plt.subplots(m.n, 2, figsize=(11, 2.4 * m.n), sharex=True, squeeze=False,
+                             gridspec_kw={"width_ratios": (3, 2)})  # fmt: skip
+    res = ident.tau - ident.predicted
+    for i in range(m.n):
+        ax, rx = axes[i]
+        ax.plot(ident.t, ident.tau[:, i] / 1e3, color="0.25", lw=1.8, label="measured")
+        ax.plot(ident.t, ident.predicted[:, i] / 1e3, color=joint_color(m, i), lw=1.0, ls="--",
+                label="identified")  # fmt: skip
+        ax.set_title(m.joint_names[i], fontsize=9, loc="left")
+        finish(ax, "torque [kN m]", legend=False)
+        rx.plot(ident.t, res[:, i], color=joint_color(m, i), lw=0.7)
+        s = ident.wls.joint_sigma[i]
+        for y in (-s, s):
+            rx.axhline(y, color="0.4", lw=0.8, ls=":")
+        rx.set_title(f"measured - identified: RMS {ident.residual_rms[i]:.3g} N m (dotted: +-sigma)",
+                     fontsize=9, loc="left")  # fmt: skip
+        finish(rx, "[N m]", legend=False)
+    axes[0, 0].legend(fontsize=8, loc="upper right")
+    for ax in axes[-1]:
+        ax.set_xlabel("time t [s]")
     fig.tight_layout()
     return fig
 
 
 def _parameters(plt, ident):
+    """Each base parameter over |its weighted estimate|: the estimate at +-1 with its 3-sigma
+    bar, the machine file's value as a cross (grey rows: held, not fitted)."""
     w = ident.wls
     prior = ident.base.matrix @ ident.prior
-    with np.errstate(divide="ignore", invalid="ignore"):
-        z = np.where(w.fitted & (w.std > 0), (w.beta - prior) / w.std, 0.0)
-    fig, ax = plt.subplots(figsize=(9, 0.28 * len(z) + 1.5))
-    y = np.arange(len(z))
-    ax.barh(y, z, color=np.where(w.fitted, "tab:blue", "0.7"))
+    scale = np.where(np.abs(w.beta) > 0, np.abs(w.beta), 1.0)
+    y = np.arange(len(w.beta))
+    fig, ax = plt.subplots(figsize=(8, 0.3 * len(y) + 1.6))
+    colors = np.where(w.fitted, "tab:blue", "0.6")
+    for k in y:
+        ax.errorbar(w.beta[k] / scale[k], k, xerr=3 * w.std[k] / scale[k], fmt="o", ms=4,
+                    color=colors[k], capsize=3)  # fmt: skip
+    ax.plot(prior / scale, y, "x", color="tab:red", label="machine file")
     ax.set_yticks(y, ident.base.names, fontsize=7)
     ax.invert_yaxis()
     ax.axvline(0, color="k", lw=0.6)
-    ax.set_xlabel("(WLS - machine file) / std  (grey: held, not fitted)")
+    ax.set_xlabel("value / |weighted estimate|  (bars: 3 sigma)")
     ax.grid(alpha=0.3, axis="x")
+    ax.legend(fontsize=8, loc="lower left")
     fig.tight_layout()
     return fig
 

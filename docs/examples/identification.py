@@ -1,0 +1,111 @@
+"""The worked example of docs/identification.md, end to end, and its figures.
+
+1. A "true" machine: the mini-backhoe preset with masses +-30 %, COMs moved up to 5 cm,
+   inertias +-30 % (identify.synthetic.perturbed_machine, seed 3) and joint friction the
+   preset does not have (viscous 250, 120, 60 N m s/rad; Coulomb 180, 90, 40 N m).
+2. Its simulated log on an exciting trajectory (three sines per joint within 70 % of the
+   stroke-derived joint ranges, 40 s at 200 Hz) with 1e-4 rad angle noise and 1 bar chamber
+   pressure noise: OUT/run.csv in backhoe's own column names.
+3. ``backhoe identify --machine mini-backhoe --log OUT/run.csv --out OUT/fit --consistent``.
+4. The identified machine against the truth on a different cycle (paper-dig).
+
+Writes docs/figures/identification-torques.png and identification-parameters.png (copies of
+the report's figures) and prints the numbers the page quotes.
+
+Run: python docs/examples/identification.py [--out DIR]   (default: a temporary folder)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+import backhoe
+from backhoe.cli.main import main
+from backhoe.identify.base import base_parameters
+from backhoe.identify.parameters import standard_parameters
+from backhoe.identify.synthetic import joint_friction, perturbed_machine, synthetic_log
+
+FIGURES = Path(__file__).parents[1] / "figures"
+FV = np.array([250.0, 120.0, 60.0])  # N m s/rad
+FC = np.array([180.0, 90.0, 40.0])  # N m
+
+
+def multisine(machine, *, fs=200.0, T=40.0, seed=0):
+    """(t, q, qd, qdd): three sines per joint within 70 % of the stroke-derived joint range."""
+    lim = backhoe.joint_limits(machine)
+    t = np.arange(0.0, T, 1.0 / fs)
+    rng = np.random.default_rng(seed)
+    mid, amp = lim.mean(axis=1), 0.35 * (lim[:, 1] - lim[:, 0])
+    q, qd, qdd = (np.zeros((t.size, machine.n)) for _ in range(3))
+    for j in range(machine.n):
+        for f in (0.21, 0.47, 0.83):  # Hz
+            a, ph, w = amp[j] / 3, rng.uniform(0, 2 * np.pi), 2 * np.pi * f * (1 + 0.17 * j)
+            q[:, j] += a * np.sin(w * t + ph)
+            qd[:, j] += a * w * np.cos(w * t + ph)
+            qdd[:, j] -= a * w * w * np.sin(w * t + ph)
+        q[:, j] += mid[j]
+    return t, q, qd, qdd
+
+
+def run(out: Path) -> dict:
+    prior = backhoe.load_machine("mini-backhoe")
+    truth = perturbed_machine(prior, seed=3).replace(friction_viscous=FV, friction_coulomb=FC)
+    log = synthetic_log(
+        out / "run.csv", truth, multisine(prior), friction=joint_friction(truth),
+        angle_noise=1e-4, pressure_noise=1e5, seed=1,
+    )  # fmt: skip
+    argv = ["identify", "--machine", "mini-backhoe", "--log", str(log.path),
+            "--out", str(out / "fit"), "--consistent"]  # fmt: skip
+    print("$ backhoe " + " ".join(argv))
+    status = main(argv=argv)
+    report = json.loads((out / "fit" / "report.json").read_text())
+    fitted = backhoe.load_machine(str(out / "fit" / "machine.toml"))
+    pt = standard_parameters(truth, friction="joint")
+    names = [r["name"] for r in report["standard_parameters"]]
+    tr = backhoe.sample_cycle(prior, backhoe.load_cycle("paper-dig"), dt=0.01)
+
+    def tau(m):
+        return backhoe.inverse_dynamics(m, tr.q, tr.qd, tr.qdd) + joint_friction(m).torque(m, tr.q, tr.qd)
+
+    rms = lambda x: np.sqrt(np.mean(x**2, axis=0))  # noqa: E731
+    true_tau = tau(truth)
+    numbers = {
+        "exit status": status,
+        "paper-dig torque RMS [N m]": rms(true_tau).round(1).tolist(),
+        "paper-dig error, prior machine [N m]": rms(tau(prior) - true_tau).round(2).tolist(),
+        "paper-dig error, identified machine [N m]": rms(tau(fitted) - true_tau).round(2).tolist(),
+        "fit's residual sigma per joint [N m]": [round(x, 2) for x in report["wls"]["joint_sigma_nm"]],
+        "masses true / identified [kg]": [truth.mass.round(2).tolist(), fitted.mass.round(2).tolist()],
+        "friction fc true / identified [N m]": [FC.tolist(), fitted.friction_coulomb.round(1).tolist()],
+    }
+    rows = {r["name"]: r for r in report["base_parameters"]}
+    base = base_parameters(prior, friction="joint")
+    beta = base.matrix @ pt
+    z = [(rows[n]["wls"] - b) / rows[n]["wls_std"] for n, b in zip(base.names, beta, strict=True)]
+    numbers["largest |WLS - true| / std"] = round(float(np.max(np.abs(z))), 2)
+    numbers["standard parameters"] = len(names)
+    for src, dst in (("torques.png", "identification-torques.png"),
+                     ("parameters.png", "identification-parameters.png")):  # fmt: skip
+        shutil.copyfile(out / "fit" / src, FIGURES / dst)
+    return numbers
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", help="folder for the log and the fit (default: a temporary one)")
+    args = ap.parse_args()
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        result = run(out)
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            result = run(Path(tmp))
+    for key, value in result.items():
+        print(f"{key}: {value}")
