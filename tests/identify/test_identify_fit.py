@@ -1,70 +1,38 @@
 """The base-parameter fits (identify/fit.py) and the consistent SDP (identify/consistent.py).
 
-Until the symbolic regressor lands, the regressor here is the numerical one of the shared
-interface's stand-in: tau is linear in the standard parameters pi, so column k is
-tau(pi0 + e_k) - tau(pi0) by recursive Newton-Euler (any mass but 0 is allowed there).
+Torques come from backhoe.inverse_dynamics (recursive Newton-Euler), the regressor and base
+parameters from backhoe.identify (the symbolic model): two algorithms, so an exact fit is also
+a check that the two agree.
 """
 
 from __future__ import annotations
-
-import dataclasses
 
 import numpy as np
 import pytest
 
 import backhoe
-from backhoe.dynamics.newton_euler import rnea
 from backhoe.identify import consistent as cs
-from backhoe.identify.fit import IdentificationWarning, fit_base, numerical_rank
-
-PARS = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Ixz", "Iyy", "Iyz", "Izz")
+from backhoe.identify.base import base_parameters
+from backhoe.identify.fit import IdentificationWarning, fit_base
+from backhoe.identify.parameters import LINK_PARAMETERS as PARS
+from backhoe.identify.parameters import parameter_names, standard_parameters
+from backhoe.identify.regressor import regressor
 
 
 def _pi_of(m):
-    Io = m.inertia_about_origin()
-    rows = []
-    for i in range(m.n):
-        h = m.mass[i] * m.com[i]
-        Ii = Io[i]
-        rows += [m.mass[i], *h, Ii[0, 0], Ii[0, 1], Ii[0, 2], Ii[1, 1], Ii[1, 2], Ii[2, 2]]
-    return np.array(rows)
-
-
-def _machine_of(m, pi):
-    v = pi.reshape(m.n, 10)
-    mass, h = v[:, 0], v[:, 1:4]
-    com = h / mass[:, None]
-    Io = np.array([[[a[4], a[5], a[6]], [a[5], a[7], a[8]], [a[6], a[8], a[9]]] for a in v])
-    shift = np.einsum("i,jk->ijk", np.einsum("ij,ij->i", com, com), np.eye(3)) - np.einsum(
-        "ij,ik->ijk", com, com
-    )
-    return dataclasses.replace(m, mass=mass, com=com, inertia=Io - mass[:, None, None] * shift)
+    return standard_parameters(m)
 
 
 def _names(m):
-    return tuple(f"{lk}.{p}" for lk in m.link_names for p in PARS)
+    return parameter_names(m)
 
 
 def _Y(m, q, qd, qdd):
-    pi0 = _pi_of(m)
-    t0 = rnea(m, q, qd, qdd, m.gravity)
-    cols = []
-    for k in range(len(pi0)):
-        e = pi0.copy()
-        e[k] += 1.0
-        cols.append(rnea(_machine_of(m, e), q, qd, qdd, m.gravity) - t0)
-    Y = np.stack(cols, axis=-1)
-    norms = np.linalg.norm(Y.reshape(-1, Y.shape[-1]), axis=0)
-    Y[..., norms < 1e-9 * norms.max()] = 0.0  # rounding of parameters that do not act
-    return Y
+    return regressor(m, q, qd, qdd)
 
 
-def _base(Y):
-    A = Y.reshape(-1, Y.shape[-1])
-    r, idx = numerical_rank(A, 1e-9)
-    K = np.linalg.pinv(A[:, idx]) @ A
-    K[np.abs(K) < 1e-9] = 0.0
-    return idx, K
+def _tau(m, q, qd, qdd):
+    return backhoe.inverse_dynamics(m, q, qd, qdd)
 
 
 def _trajectory(m, N=800, T=20.0, hold=None, seed=0):
@@ -92,8 +60,8 @@ def setup():
     m = backhoe.load_machine("mini-backhoe")
     q, qd, qdd = _trajectory(m)
     Y = _Y(m, q, qd, qdd)
-    idx, K = _base(_Y(m, *_trajectory(m, N=200, seed=7)))
-    return m, (q, qd, qdd), Y, idx, K
+    bp = base_parameters(m)
+    return m, (q, qd, qdd), Y, bp.columns, bp.matrix
 
 
 def _perturbed(m, seed=1):
@@ -108,7 +76,7 @@ def test_exact_data_recover_base_parameters_to_1e8(setup):
     # noise-free torques of a perturbed machine: the fit must return K pi_true (issue 16 sec. 3)
     m, traj, Y, idx, K = setup
     true = _perturbed(m)
-    tau = rnea(true, *traj, true.gravity)
+    tau = _tau(true, *traj)
     names = tuple(f"b{k}" for k in range(len(idx)))
     ols, wls = fit_base(Y[:, :, idx], tau, names=names, expressions=names, prior=K @ _pi_of(m))
     beta_true = K @ _pi_of(true)
@@ -126,7 +94,7 @@ def test_noise_std_covers_error_and_weights_follow_joint_noise(setup):
     true = _perturbed(m, seed=2)
     noise = np.array([200.0, 50.0, 10.0])  # N m per joint
     rng = np.random.default_rng(3)
-    tau = rnea(true, *traj, true.gravity) + rng.normal(size=(len(traj[0]), 3)) * noise
+    tau = _tau(true, *traj) + rng.normal(size=(len(traj[0]), 3)) * noise
     names = tuple(f"b{k}" for k in range(len(idx)))
     ols, wls = fit_base(Y[:, :, idx], tau, names=names, expressions=names, prior=K @ _pi_of(m))
     np.testing.assert_allclose(ols.joint_sigma, noise, rtol=0.1)
@@ -148,7 +116,7 @@ def test_held_joint_warns_naming_combinations_and_holds_prior(setup):
     traj = _trajectory(m, hold=0)  # the boom: its own inertia and one gravity moment never act
     Yh = _Y(m, *traj)
     true = _perturbed(m)
-    tau = rnea(true, *traj, true.gravity)
+    tau = _tau(true, *traj)
     names = tuple(f"b{k}" for k in range(len(idx)))
     expr = tuple(f"expr{k}" for k in range(len(idx)))
     prior = K @ _pi_of(m)
@@ -168,7 +136,7 @@ def test_consistent_fit_is_physical_and_matches_base(setup):
     true = _perturbed(m, seed=4)
     rng = np.random.default_rng(5)
     noise = np.array([100.0, 30.0, 5.0])
-    tau = rnea(true, *traj, true.gravity) + rng.normal(size=(len(traj[0]), 3)) * noise
+    tau = _tau(true, *traj) + rng.normal(size=(len(traj[0]), 3)) * noise
     names = _names(m)
     prior = _pi_of(m)
     bn = tuple(f"b{k}" for k in range(len(idx)))
