@@ -71,7 +71,9 @@ def run(out: Path) -> dict:
     tr = backhoe.sample_cycle(prior, backhoe.load_cycle("paper-dig"), dt=0.01)
 
     def tau(m):
-        return backhoe.inverse_dynamics(m, tr.q, tr.qd, tr.qdd) + joint_friction(m).torque(m, tr.q, tr.qd)
+        return backhoe.inverse_dynamics(m, tr.q, tr.qd, tr.qdd) + joint_friction(m).torque(
+            m, tr.q, tr.qd
+        )
 
     rms = lambda x: np.sqrt(np.mean(x**2, axis=0))  # noqa: E731
     true_tau = tau(truth)
@@ -80,9 +82,17 @@ def run(out: Path) -> dict:
         "paper-dig torque RMS [N m]": rms(true_tau).round(1).tolist(),
         "paper-dig error, prior machine [N m]": rms(tau(prior) - true_tau).round(2).tolist(),
         "paper-dig error, identified machine [N m]": rms(tau(fitted) - true_tau).round(2).tolist(),
-        "fit's residual sigma per joint [N m]": [round(x, 2) for x in report["wls"]["joint_sigma_nm"]],
-        "masses true / identified [kg]": [truth.mass.round(2).tolist(), fitted.mass.round(2).tolist()],
-        "friction fc true / identified [N m]": [FC.tolist(), fitted.friction_coulomb.round(1).tolist()],
+        "fit's residual sigma per joint [N m]": [
+            round(x, 2) for x in report["wls"]["joint_sigma_nm"]
+        ],
+        "masses true / identified [kg]": [
+            truth.mass.round(2).tolist(),
+            fitted.mass.round(2).tolist(),
+        ],
+        "friction fc true / identified [N m]": [
+            FC.tolist(),
+            fitted.friction_coulomb.round(1).tolist(),
+        ],
     }
     rows = {r["name"]: r for r in report["base_parameters"]}
     base = base_parameters(prior, friction="joint")
@@ -90,6 +100,9 @@ def run(out: Path) -> dict:
     z = [(rows[n]["wls"] - b) / rows[n]["wls_std"] for n, b in zip(base.names, beta, strict=True)]
     numbers["largest |WLS - true| / std"] = round(float(np.max(np.abs(z))), 2)
     numbers["standard parameters"] = len(names)
+    numbers["consistent base parameters from WLS [sigma]"] = report["consistent"][
+        "max_base_deviation_sigma"
+    ]
     for src, dst in (("torques.png", "identification-torques.png"),
                      ("parameters.png", "identification-parameters.png")):  # fmt: skip
         shutil.copyfile(out / "fit" / src, FIGURES / dst)

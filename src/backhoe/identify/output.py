@@ -25,6 +25,9 @@ from backhoe.model.hydraulics import CYLINDER_NAMES
 __all__ = ["report_data", "updated_machine_table", "write_files", "MACHINE_FILE", "REPORT_JSON"]
 
 MACHINE_FILE = "machine.toml"
+# relative: COM components and inertia entries below this share of the COM distance / the
+# inertia's trace are the solver's rounding (1e-17 m on a planar link's z) and written as 0
+SNAP = 1e-12
 REPORT_JSON = "report.json"
 
 
@@ -126,14 +129,14 @@ def updated_machine_table(ident, data: dict, *, source: str = "<dict>") -> dict:
         )
     table = copy.deepcopy(dh_table(data, source=source))
     for i, link in enumerate(table["links"]):
-        Ic = m.inertia[i]
+        Ic = _snapped(m.inertia[i], SNAP * np.trace(m.inertia[i]))
         link["mass"] = float(m.mass[i])
-        link["com"] = [float(x) for x in m.com[i]]
+        link["com"] = [float(x) for x in _snapped(m.com[i], SNAP * np.linalg.norm(m.com[i]))]
         # InertiaSpec: products of inertia enter the tensor with a minus sign
         link["inertia"] = {
             "about": "com",
             "Ixx": float(Ic[0, 0]), "Iyy": float(Ic[1, 1]), "Izz": float(Ic[2, 2]),
-            "Ixy": float(-Ic[0, 1]), "Ixz": float(-Ic[0, 2]), "Iyz": float(-Ic[1, 2]),
+            "Ixy": float(0.0 - Ic[0, 1]), "Ixz": float(0.0 - Ic[0, 2]), "Iyz": float(0.0 - Ic[1, 2]),
         }  # fmt: skip
         if ident.friction == "joint":
             link["friction_viscous"] = float(m.friction_viscous[i])
@@ -146,6 +149,12 @@ def updated_machine_table(ident, data: dict, *, source: str = "<dict>") -> dict:
             fr["breakaway_n"] = float(ch.coulomb) + excess
     table["description"] = f"{table.get('description', m.name)} (identified from a log)"
     return table
+
+
+def _snapped(x, tol: float) -> np.ndarray:
+    x = np.array(x, dtype=float)
+    x[np.abs(x) < tol] = 0.0
+    return x
 
 
 def write_files(ident, out, data: dict | None, *, source: str = "<dict>") -> list[str]:
