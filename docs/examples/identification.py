@@ -29,7 +29,7 @@ import backhoe
 from backhoe.cli.main import main
 from backhoe.identify.base import base_parameters
 from backhoe.identify.parameters import standard_parameters
-from backhoe.identify.synthetic import joint_friction, perturbed_machine, synthetic_log
+from backhoe.identify.synthetic import machine_friction, perturbed_machine, synthetic_log
 
 FIGURES = Path(__file__).parents[1] / "figures"
 FV = np.array([250.0, 120.0, 60.0])  # N m s/rad
@@ -57,7 +57,7 @@ def run(out: Path) -> dict:
     prior = backhoe.load_machine("mini-backhoe")
     truth = perturbed_machine(prior, seed=3).replace(friction_viscous=FV, friction_coulomb=FC)
     log = synthetic_log(
-        out / "run.csv", truth, multisine(prior), friction=joint_friction(truth),
+        out / "run.csv", truth, multisine(prior), friction=machine_friction(truth, "joint"),
         angle_noise=1e-4, pressure_noise=1e5, seed=1,
     )  # fmt: skip
     argv = ["identify", "--machine", "mini-backhoe", "--log", str(log.path),
@@ -71,9 +71,9 @@ def run(out: Path) -> dict:
     tr = backhoe.sample_cycle(prior, backhoe.load_cycle("paper-dig"), dt=0.01)
 
     def tau(m):
-        return backhoe.inverse_dynamics(m, tr.q, tr.qd, tr.qdd) + joint_friction(m).torque(
-            m, tr.q, tr.qd
-        )
+        return backhoe.inverse_dynamics(m, tr.q, tr.qd, tr.qdd) + machine_friction(
+            m, "joint"
+        ).torque(m, tr.q, tr.qd)
 
     rms = lambda x: np.sqrt(np.mean(x**2, axis=0))  # noqa: E731
     true_tau = tau(truth)

@@ -13,7 +13,7 @@ import pytest
 
 import backhoe
 from backhoe.cli.main import main
-from backhoe.identify.synthetic import joint_friction, perturbed_machine, synthetic_log
+from backhoe.identify.synthetic import machine_friction, perturbed_machine, synthetic_log
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -46,7 +46,7 @@ def logs(tmp_path_factory):
     out = {}
     for name, hold in (("good", None), ("held", 0)):
         out[name] = synthetic_log(
-            d / f"{name}.csv", truth, _multisine(prior, hold), friction=joint_friction(truth),
+            d / f"{name}.csv", truth, _multisine(prior, hold), friction=machine_friction(truth, "joint"),
             angle_noise=1e-4, pressure_noise=1e5, seed=2,
         ).path  # fmt: skip
     return out
@@ -54,7 +54,16 @@ def logs(tmp_path_factory):
 
 def test_consistent_run_writes_everything_and_succeeds(logs, tmp_path, capsys):
     out = tmp_path / "fit"
-    argv = ["identify", "--machine", "mini-backhoe", "--log", str(logs["good"]), "--out", str(out), "--consistent"]
+    argv = [
+        "identify",
+        "--machine",
+        "mini-backhoe",
+        "--log",
+        str(logs["good"]),
+        "--out",
+        str(out),
+        "--consistent",
+    ]
     assert main(argv=argv) == 0
     text = capsys.readouterr().out
     assert text.splitlines()[0] == "identification of mini-backhoe: succeeded"
@@ -70,13 +79,24 @@ def test_consistent_run_writes_everything_and_succeeds(logs, tmp_path, capsys):
     m = backhoe.load_machine(str(out / "machine.toml"))
     std = {r["name"]: r["identified"] for r in report["standard_parameters"]}
     np.testing.assert_allclose(m.mass, [std[f"{k}.m"] for k in m.link_names], rtol=1e-12)
-    np.testing.assert_allclose(m.friction_coulomb, [std[f"{k}.fc"] for k in m.link_names], rtol=1e-12)
+    np.testing.assert_allclose(
+        m.friction_coulomb, [std[f"{k}.fc"] for k in m.link_names], rtol=1e-12
+    )
     assert m.hydraulics is not None and m.circuit is not None  # the rest of the file kept
 
 
 def test_held_joint_exits_3_naming_combinations(logs, tmp_path, capsys):
     out = tmp_path / "held"
-    argv = ["identify", "--machine", "mini-backhoe", "--log", str(logs["held"]), "--out", str(out), "--no-figures"]
+    argv = [
+        "identify",
+        "--machine",
+        "mini-backhoe",
+        "--log",
+        str(logs["held"]),
+        "--out",
+        str(out),
+        "--no-figures",
+    ]
     assert main(argv=argv) == 3
     cap = capsys.readouterr()
     assert cap.out.startswith("identification of mini-backhoe: FAILED")
@@ -97,7 +117,15 @@ def test_held_joint_exits_3_naming_combinations(logs, tmp_path, capsys):
     ],
 )
 def test_bad_input_exits_2_with_one_line(logs, tmp_path, capsys, extra, needle):
-    argv = ["identify", "--machine", "mini-backhoe", "--log", str(logs["good"]), "--out", str(tmp_path / "x")]
+    argv = [
+        "identify",
+        "--machine",
+        "mini-backhoe",
+        "--log",
+        str(logs["good"]),
+        "--out",
+        str(tmp_path / "x"),
+    ]
     for i in range(0, len(extra), 2):
         flag = extra[i]
         if flag in argv:

@@ -21,7 +21,7 @@ from backhoe.identify.base import base_parameters
 from backhoe.identify.consistent import physical_violations
 from backhoe.identify.fit import IdentificationWarning
 from backhoe.identify.parameters import machine_with_parameters, standard_parameters
-from backhoe.identify.synthetic import joint_friction, perturbed_machine, synthetic_log
+from backhoe.identify.synthetic import machine_friction, perturbed_machine, synthetic_log
 
 ANGLE_NOISE = 1e-4  # rad, encoder class
 PRESSURE_NOISE = 1e5  # Pa: 1 bar, 0.5 % of a 200-bar transducer's full scale
@@ -63,7 +63,7 @@ def truth(prior):
 def run(prior, truth, tmp_path_factory):
     path = tmp_path_factory.mktemp("ident") / "run.csv"
     log = synthetic_log(
-        path, truth, multisine(prior), friction=joint_friction(truth),
+        path, truth, multisine(prior), friction=machine_friction(truth, "joint"),
         angle_noise=ANGLE_NOISE, pressure_noise=PRESSURE_NOISE, seed=1,
     )  # fmt: skip
     with warnings.catch_warnings():
@@ -99,9 +99,9 @@ def test_consistent_fit_is_physical_and_agrees_with_base_fit(run, prior, truth):
 def test_identified_machine_predicts_another_cycle_within_noise(run, prior, truth):
     # paper-dig is not the identification trajectory; the truth is the noise-free model
     tr = backhoe.sample_cycle(prior, backhoe.load_cycle("paper-dig"), dt=0.01)
-    tau_true = backhoe.inverse_dynamics(truth, tr.q, tr.qd, tr.qdd) + joint_friction(truth).torque(
-        truth, tr.q, tr.qd
-    )
+    tau_true = backhoe.inverse_dynamics(truth, tr.q, tr.qd, tr.qdd) + machine_friction(
+        truth, "joint"
+    ).torque(truth, tr.q, tr.qd)
     rms = lambda x: np.sqrt(np.mean(x**2, axis=0))  # noqa: E731
     err = rms(run.predict(tr.q, tr.qd, tr.qdd) - tau_true)
     assert np.all(err < run.wls.joint_sigma)  # below the torque noise the fit saw
@@ -111,13 +111,19 @@ def test_identified_machine_predicts_another_cycle_within_noise(run, prior, trut
 
 def _exact(prior, truth, traj):
     t, q, qd, qdd = traj
-    tau = backhoe.inverse_dynamics(truth, q, qd, qdd) + joint_friction(truth).torque(truth, q, qd)
+    tau = backhoe.inverse_dynamics(truth, q, qd, qdd) + machine_friction(truth, "joint").torque(
+        truth, q, qd
+    )
     return t, q, qd, qdd, tau
 
 
 def test_exact_data_recover_base_parameters_to_1e8(prior, truth):
     t, q, qd, qdd, tau = _exact(prior, truth, multisine(prior, fs=50.0, T=30.0))
-    r = identify_samples(prior, q, qd, qdd, tau, t=t)
+    # the plain fit's standard parameters keep the file's Ixx, Iyy, which a larger identified
+    # boom Izz puts outside the triangle inequality: reported, not written
+    with pytest.warns(IdentificationWarning, match="not physical"):
+        r = identify_samples(prior, q, qd, qdd, tau, t=t)
+    assert r.identified is None and not r.success
     beta_true = r.base.matrix @ standard_parameters(truth, friction="joint")
     np.testing.assert_allclose(r.wls.beta, beta_true, rtol=1e-8)
     np.testing.assert_allclose(r.ols.beta, beta_true, rtol=1e-8)

@@ -19,7 +19,6 @@ identified machine is physical and, for the consistent fit, the solver reports "
 
 from __future__ import annotations
 
-import dataclasses
 import warnings
 from dataclasses import dataclass, field
 
@@ -43,7 +42,7 @@ from backhoe.identify.parameters import (
     standard_parameters,
 )
 from backhoe.identify.regressor import regressor
-from backhoe.identify.signals import filter_log, lowpass
+from backhoe.identify.signals import filter_log
 from backhoe.machines import load_machine
 from backhoe.model.machine import Machine
 
@@ -322,36 +321,30 @@ def identify(
     machine.require_mass_properties("identification (the prior and the regulariser)")
     if not isinstance(log, MachineLog):
         log = read_log(log, machine, columns)
-    f = filter_log(log, cutoff=cutoff_hz)
+    first = filter_log(log, cutoff=cutoff_hz)  # the cut-off and the held joints
     if decimate is None:
-        decimate = max(1, int(f.fs // (2 * f.cutoff)))
-    if isinstance(decimate, bool) or not (isinstance(decimate, int) and decimate >= 1):
-        raise InputError(f"`decimate` must be an integer >= 1; got {decimate!r}")
-    if f.cutoff > f.fs / (2 * decimate):
-        raise InputError(
-            f"`decimate` = {decimate}: the kept rate {f.fs / decimate:.6g} Hz would alias the "
-            f"cut-off {f.cutoff:.6g} Hz; expected decimate <= fs / (2 cutoff)"
-        )
-    q, qd, qdd = _held_still(f.q, f.qd, f.qdd, held_joints(f.q, HELD_RANGE))
-    Y, keep = _parallel_filtered_regressor(
-        machine, dataclasses.replace(f, q=q, qd=qd, qdd=qdd), friction, decimate
-    )
+        decimate = max(1, int(first.fs // (2 * first.cutoff)))
+    held = held_joints(first.q, HELD_RANGE)
+
+    def Y_of(q, qd, qdd):
+        return regressor(machine, *_held_still(q, qd, qdd, held), friction=friction)
+
+    f = filter_log(log, cutoff=first.cutoff, decimate=decimate, regressor=Y_of)
     settings = {
         "log": log.name,
         "log_source": log.source,
         "cutoff_hz": f.cutoff,
-        "bandwidth_hz": None if np.isnan(f.bandwidth) else f.bandwidth,
+        "bandwidth_hz": None if np.isnan(first.bandwidth) else first.bandwidth,
         "sample_rate_hz": f.fs,
-        "decimate": decimate,
+        "decimate": f.decimate,
         "edge_samples": f.edge,
         "filter_order": f.order,
         "log_samples": int(log.t.size),
     }
     # the samples as filtered (the held test and the report see the logged motion); Y is held
-    q, qd, qdd, tau, t = (x[keep] for x in (f.q, f.qd, f.qdd, f.tau, f.t))
     return identify_samples(
-        machine, q, qd, qdd, tau, t=t, consistent=consistent, friction=friction,
-        tol=tol, regularisation=regularisation, settings=settings, Y=Y[keep],
+        machine, f.q, f.qd, f.qdd, f.tau, t=f.t, consistent=consistent, friction=friction,
+        tol=tol, regularisation=regularisation, settings=settings, Y=f.Y,
     )  # fmt: skip
 
 
@@ -367,29 +360,3 @@ def _held_still(q, qd, qdd, held):
     for j in held:
         q[:, j], qd[:, j], qdd[:, j] = q[:, j].mean(), 0.0, 0.0
     return q, qd, qdd
-
-
-def _parallel_filtered_regressor(machine, f, friction, decimate):
-    """The regressor at the filtered samples, its Coulomb columns low-passed like the torques.
-
-    tanh(qd / eps) of the filtered rate keeps the step at each reversal that the filtered
-    torque no longer has, which biases fc down and fv up; filtering those columns with the
-    torques' filter (Gautier's parallel filtering) removes that. The other columns are
-    polynomial in the filtered signals and already band-limited. The filter's start-up
-    transient costs another ``f.edge`` samples at each end; then every `decimate`-th sample.
-    Returns (Y (M, n, p), keep: the slice of the kept samples).
-    """
-    Y = regressor(machine, f.q, f.qd, f.qdd, friction=friction)
-    names = parameter_names(machine, friction=friction)
-    coulomb = [k for k, name in enumerate(names) if name.endswith(".fc")]
-    M = f.t.size
-    keep = slice(0, M, decimate)
-    if coulomb:
-        Y[..., coulomb] = lowpass(Y[..., coulomb], f.fs, f.cutoff, order=f.order)
-        keep = slice(f.edge, M - f.edge, decimate)
-    if len(range(*keep.indices(M))) < 2:
-        raise InputError(
-            f"the log keeps {len(range(*keep.indices(M)))} samples after filtering ({M} filtered, "
-            f"{f.edge} more dropped at each end); expected a longer log or a higher cut-off"
-        )
-    return Y, keep
