@@ -14,14 +14,18 @@ import warnings
 
 import numpy as np
 import pytest
+from backhoe.identify.synthetic import machine_friction, perturbed_machine, synthetic_log
 
 import backhoe
+from backhoe.errors import MachineFileError
 from backhoe.identify.api import identify, identify_samples
 from backhoe.identify.base import base_parameters
 from backhoe.identify.consistent import physical_violations
 from backhoe.identify.fit import IdentificationWarning
+from backhoe.identify.output import updated_machine_table
 from backhoe.identify.parameters import machine_with_parameters, standard_parameters
-from backhoe.identify.synthetic import machine_friction, perturbed_machine, synthetic_log
+from backhoe.machines import machine_from_dict
+from backhoe.model.files import preset_folder, read_toml
 
 ANGLE_NOISE = 1e-4  # rad, encoder class
 PRESSURE_NOISE = 1e5  # Pa: 1 bar, 0.5 % of a 200-bar transducer's full scale
@@ -143,3 +147,24 @@ def test_held_boom_warns_naming_the_combinations(prior, truth):
     assert all(e in text for e in held) and set(held) <= set(expected.expressions)
     prior_beta = r.base.matrix @ r.prior
     np.testing.assert_array_equal(r.wls.beta[~r.wls.fitted], prior_beta[~r.wls.fitted])
+
+
+def test_cylinder_friction_exact_and_written_to_the_circuit(prior):
+    # friction on the rod speeds (the circuit's chambers): exact data recover it to 1e-8, and
+    # the machine file written carries it, the Stribeck excess breakaway - coulomb kept
+    truth = perturbed_machine(prior, seed=4)
+    t, q, qd, qdd = multisine(prior, fs=50.0, T=30.0)
+    fr = machine_friction(truth, "cylinder")
+    tau = backhoe.inverse_dynamics(truth, q, qd, qdd) + fr.torque(truth, q, qd)
+    r = identify_samples(prior, q, qd, qdd, tau, t=t, friction="cylinder", consistent=True)
+    beta_true = r.base.matrix @ standard_parameters(truth, friction="cylinder")
+    np.testing.assert_allclose(r.wls.beta, beta_true, rtol=1e-8)
+    assert r.success
+    data, source = read_toml("mini-backhoe", preset_folder(), kind="machine", builtin="built-in preset",
+                             label="preset", error=MachineFileError)  # fmt: skip
+    written = machine_from_dict(updated_machine_table(r, data, source=source), source="identified")
+    for c, c0, fv, fc in zip(
+        written.circuit.chambers, prior.circuit.chambers, fr.viscous, fr.coulomb, strict=True
+    ):
+        np.testing.assert_allclose([c.viscous, c.coulomb], [fv, fc], rtol=1e-6)
+        assert c.breakaway - c.coulomb == pytest.approx(c0.breakaway - c0.coulomb, rel=1e-12)

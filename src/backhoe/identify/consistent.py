@@ -15,8 +15,9 @@ The program, in the scaled deviation x = (pi - pi0) / s from the machine file's 
     minimise  || W (Y pi - tau) ||^2  +  weight * || x ||^2
     subject to J_i(pi) - margin * J_i(pi0) >= 0 for every link, friction >= 0
 
-W divides the rows of joint j by its residual standard deviation (the weighted fit's weights),
-so the data term is a sum of squared noise-normalised residuals; the regulariser is a Gaussian
+W divides the rows of joint j by its residual standard deviation (the weighted fit's weights,
+floored at SIGMA_FLOOR of the joint's RMS torque so that noise-free data keep the program
+well conditioned), so the data term is a sum of squared noise-normalised residuals; the regulariser is a Gaussian
 prior on each parameter with standard deviation s_k / sqrt(weight) (:func:`parameter_scales`).
 With thousands of rows it moves the identified combinations by far less than their standard
 deviation and holds the unidentifiable ones at the machine file's values.
@@ -45,6 +46,7 @@ INERTIAL = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Ixz", "Iyy", "Iyz", "Izz")
 FRICTION = ("fv", "fc")
 REGULARISATION = 1.0  # weight of the prior term: prior std = s_k (one scale) per parameter
 MARGIN = 1e-3  # J_i - MARGIN J_i(prior) >= 0: strictly inside the cone, relative to the prior
+SIGMA_FLOOR = 1e-4  # share of a joint's RMS torque: the finest residual the data term resolves
 _MIN_LENGTH = 0.1  # m: a link's length scale is at least this (short links, offsets)
 
 
@@ -234,6 +236,9 @@ def consistent_fit(
         raise InputError(f"regularisation: expected a positive number; got {regularisation!r}")
     if not (0 <= margin < 1):
         raise InputError(f"margin: expected 0 <= margin < 1; got {margin!r}")
+    # noise-free data leave sigma ~ 0 and the program as ill-conditioned as 1 / sigma^2: the
+    # data term counts residuals no finer than SIGMA_FLOOR of each joint's RMS torque
+    sigma = np.maximum(sigma, SIGMA_FLOOR * np.sqrt(np.mean(tau**2, axis=0)))
     A = (Y * (1.0 / sigma)[None, :, None]).reshape(N * n, p) * s  # scaled columns
     r0 = ((tau - Y @ prior) / sigma).reshape(N * n)
     Q, R = np.linalg.qr(A)
