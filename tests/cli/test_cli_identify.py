@@ -148,3 +148,25 @@ class _nothing:
 
     def __exit__(self, *exc):
         return False
+
+
+def test_plain_fit_refuses_a_non_physical_machine_file(logs, tmp_path, capsys):
+    # without --consistent the standard parameters are the file's moved by the minimum-norm
+    # change; the preset's boom, a slender link at the triangle inequality's edge, breaks it
+    out = tmp_path / "plain"
+    argv = [
+        "identify",
+        "--machine",
+        "mini-backhoe",
+        "--log",
+        str(logs["good"]),
+        "--out",
+        str(out),
+        "--no-figures",
+    ]
+    assert main(argv=argv) == 3
+    assert "NOT physical" in capsys.readouterr().out
+    assert not (out / "machine.toml").exists()
+    report = json.loads((out / "report.json").read_text())
+    assert report["full_rank"] and not report["physical"] and not report["success"]
+    assert any("I1 + I2 >= I3" in v for v in report["violations"])
