@@ -181,3 +181,13 @@ def test_standard_from_base_reproduces_beta(setup):
     s = np.abs(prior) + 1.0
     pi = cs.standard_from_base(K, beta, prior, s)
     np.testing.assert_allclose(K @ pi, beta, rtol=1e-9, atol=1e-9 * np.abs(beta).max())
+
+
+def test_without_cvxpy_the_consistent_fit_names_the_extra(setup, monkeypatch):
+    m, traj, Y, idx, K = setup
+    monkeypatch.setitem(__import__("sys").modules, "cvxpy", None)  # import cvxpy -> ImportError
+    tau = _tau(m, *traj)
+    with pytest.raises(backhoe.errors.BackhoeError, match=r"extra 'identify'"):
+        cs.consistent_fit(
+            Y, tau, names=_names(m), prior=_pi_of(m), sigma=np.ones(3), scales=np.ones(Y.shape[-1])
+        )
