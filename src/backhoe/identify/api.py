@@ -304,9 +304,9 @@ def identify(
         Low-pass cut-off [Hz] of angles and torques alike; None for the default rule
         (:mod:`backhoe.identify.signals`: 5 times the angles' bandwidth).
     decimate : int or None
-        Keep every k-th filtered sample; None for the largest k the cut-off allows,
-        floor(fs / (2 f_c)), so that the kept residuals are close to uncorrelated and the
-        standard deviations honest (Gautier's parallel decimation).
+        Keep every k-th filtered sample; None for the largest k the cut-off allows (about
+        fs / (2 f_c), :func:`backhoe.identify.signals.filter_log`), so that the kept residuals
+        are close to uncorrelated and the standard deviations honest (parallel decimation).
     tol : float
         Relative pivot tolerance of the rank decision.
     regularisation : float
@@ -321,15 +321,13 @@ def identify(
     machine.require_mass_properties("identification (the prior and the regulariser)")
     if not isinstance(log, MachineLog):
         log = read_log(log, machine, columns)
-    first = filter_log(log, cutoff=cutoff_hz)  # the cut-off and the held joints
-    if decimate is None:
-        decimate = max(1, int(first.fs // (2 * first.cutoff)))
+    first = filter_log(log, cutoff=cutoff_hz, decimate=decimate)  # the cut-off, held joints
     held = held_joints(first.q, HELD_RANGE)
 
     def Y_of(q, qd, qdd):
         return regressor(machine, *_held_still(q, qd, qdd, held), friction=friction)
 
-    f = filter_log(log, cutoff=first.cutoff, decimate=decimate, regressor=Y_of)
+    f = filter_log(log, cutoff=first.cutoff, decimate=first.decimate, regressor=Y_of)
     settings = {
         "log": log.name,
         "log_source": log.source,
