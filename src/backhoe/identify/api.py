@@ -194,6 +194,7 @@ def identify_samples(
     names = parameter_names(machine, friction=friction)
     prior = standard_parameters(machine, friction=friction)
     held = held_joints(q, held_range)
+    spans = np.ptp(np.asarray(q, dtype=float), axis=0)  # as logged, before holding
     if Y is None:
         q, qd, qdd = _held_still(q, qd, qdd, held)
         Y = regressor(machine, q, qd, qdd, friction=friction)
@@ -208,7 +209,7 @@ def identify_samples(
         tol=tol, warn=False,
     )  # fmt: skip
     messages = [
-        f"joint {machine.joint_names[j]} spans {np.ptp(q[:, j]):.3g} rad, less than {held_range:g} "
+        f"joint {machine.joint_names[j]} spans {spans[j]:.3g} rad, less than {held_range:g} "
         "rad: treated as held still (rate and acceleration zero; the rest is sensor noise)"
         for j in held
     ]
@@ -236,7 +237,7 @@ def identify_samples(
         messages.append(
             "the identified standard parameters are not physical ("
             + "; ".join(violations)
-            + "): no machine file written; the consistent fit (--consistent) keeps them physical"
+            + "): no machine file written; the consistent fit (consistent=True, --consistent) keeps them physical"
         )
     else:
         try:
