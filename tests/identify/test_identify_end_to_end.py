@@ -14,7 +14,6 @@ import warnings
 
 import numpy as np
 import pytest
-from backhoe.identify.synthetic import machine_friction, perturbed_machine, synthetic_log
 
 import backhoe
 from backhoe.errors import MachineFileError
@@ -24,6 +23,7 @@ from backhoe.identify.consistent import physical_violations
 from backhoe.identify.fit import IdentificationWarning
 from backhoe.identify.output import updated_machine_table
 from backhoe.identify.parameters import machine_with_parameters, standard_parameters
+from backhoe.identify.synthetic import machine_friction, perturbed_machine, synthetic_log
 from backhoe.machines import machine_from_dict
 from backhoe.model.files import preset_folder, read_toml
 
