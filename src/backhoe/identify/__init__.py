@@ -7,7 +7,9 @@ parameters; Wensing, Kim and Slotine 2017 for physical consistency; Tafazoli, La
 Salcudean 1999 for excavator arms).
 """
 
+from backhoe.identify.api import Identification, identify
 from backhoe.identify.base import BaseParameters, base_parameters
+from backhoe.identify.fit import IdentificationWarning
 from backhoe.identify.parameters import (
     FRICTION_PARAMETERS,
     LINK_PARAMETERS,
@@ -26,4 +28,7 @@ __all__ = [
     "regressor",
     "BaseParameters",
     "base_parameters",
+    "identify",
+    "Identification",
+    "IdentificationWarning",
 ]
