@@ -11,6 +11,7 @@ split and moment arms the reader inverts. The prior is the preset itself (fricti
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -168,3 +169,31 @@ def test_cylinder_friction_exact_and_written_to_the_circuit(prior):
     ):
         np.testing.assert_allclose([c.viscous, c.coulomb], [fv, fc], rtol=1e-6)
         assert c.breakaway - c.coulomb == pytest.approx(c0.breakaway - c0.coulomb, rel=1e-12)
+
+
+def test_docs_quote_this_run(run, prior, truth):
+    # docs/identification.md's worked example is this run (docs/examples/identification.py:
+    # the same machine, trajectory, noise and seeds); its quoted numbers come from the engine
+    text = " ".join((Path(__file__).parents[2] / "docs" / "identification.md").read_text().split())
+    w = run.wls
+    rms = ", ".join(
+        f"{j} {x:.3g}" for j, x in zip(prior.joint_names, run.residual_rms, strict=True)
+    )
+    assert f"residual RMS [N m]: {rms}" in text
+    assert (
+        f"condition number {w.condition:.3g} (scaled columns {w.condition_scaled:.3g}), {w.samples} samples"
+        in text
+    )
+    beta_true = run.base.matrix @ standard_parameters(truth, friction="joint")
+    assert (
+        f"within {np.max(np.abs(w.beta - beta_true) / w.std):.2f} of its standard deviations"
+        in text
+    )
+    tr = backhoe.sample_cycle(prior, backhoe.load_cycle("paper-dig"), dt=0.01)
+    tau_true = backhoe.inverse_dynamics(truth, tr.q, tr.qd, tr.qdd) + machine_friction(
+        truth, "joint"
+    ).torque(truth, tr.q, tr.qd)
+    err = np.sqrt(np.mean((run.predict(tr.q, tr.qd, tr.qdd) - tau_true) ** 2, axis=0))
+    assert "by {:.2f}, {:.2f} and {:.2f} N m RMS".format(*err) in text
+    assert "noise of the fit ({:.1f}, {:.1f}, {:.1f} N m)".format(*w.joint_sigma) in text
+    assert f"within {run.consistency_sigma():.2g} sigma of the weighted fit" in text
