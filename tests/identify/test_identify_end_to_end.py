@@ -197,3 +197,21 @@ def test_docs_quote_this_run(run, prior, truth):
     assert "by {:.2f}, {:.2f} and {:.2f} N m RMS".format(*err) in text
     assert "noise of the fit ({:.1f}, {:.1f}, {:.1f} N m)".format(*w.joint_sigma) in text
     assert f"within {run.consistency_sigma():.2g} sigma of the weighted fit" in text
+
+
+def test_swing_machine_within_three_sigma(tmp_path):
+    # 4 joints: the swing's torque is a logged column (20 N m noise), the rest from pressures
+    prior = backhoe.load_machine("mini-backhoe-swing")
+    truth = perturbed_machine(prior, seed=3).replace(
+        friction_viscous=np.array([300.0, *FV]), friction_coulomb=np.array([200.0, *FC])
+    )
+    log = synthetic_log(
+        tmp_path / "swing.csv", truth, multisine(prior, fs=100.0, T=30.0),
+        friction=machine_friction(truth, "joint"), angle_noise=ANGLE_NOISE,
+        pressure_noise=PRESSURE_NOISE, torque_noise=20.0, seed=1,
+    )  # fmt: skip
+    r = identify(prior, log.path, consistent=True)
+    assert r.success and r.full_rank and len(r.base.names) == 30
+    beta_true = r.base.matrix @ standard_parameters(truth, friction="joint")
+    assert np.all(np.abs(r.wls.beta - beta_true) < 3 * r.wls.std)
+    assert physical_violations(r.names, r.consistent.pi) == []
