@@ -68,7 +68,7 @@ def _print(r, files) -> None:
     )
     if r.consistent is not None:
         print(
-            f"  consistent fit: {r.consistent.solver} {r.consistent.status}, base parameters within {r.consistency_sigma():.2f} sigma of the weighted fit"
+            f"  consistent fit: {r.consistent.solver} {r.consistent.status}, base parameters within {r.consistency_sigma():.2g} sigma of the weighted fit"
         )
     rms = ", ".join(
         f"{j} {x:.3g}" for j, x in zip(r.machine.joint_names, r.residual_rms, strict=True)

@@ -40,7 +40,7 @@ def report_markdown(data: dict) -> str:
         lines.append(
             f"- consistent fit: solver {c['solver']} status **{c['status']}**, regularisation "
             f"{c['regularisation']:g}, margin {c['margin']:g}; its base parameters within "
-            f"{_num(c['max_base_deviation_sigma'], '.2f')} sigma of the weighted fit"
+            f"{_num(c['max_base_deviation_sigma'], '.2g')} sigma of the weighted fit"
         )
     res = ", ".join(
         f"{j} {_num(r, '.3g')} N m ({_num(100 * q if q is not None else None, '.2g')} %)"
