@@ -152,7 +152,8 @@ class _nothing:
 
 def test_plain_fit_refuses_a_non_physical_machine_file(logs, tmp_path, capsys):
     # without --consistent the standard parameters are the file's moved by the minimum-norm
-    # change; the preset's boom, a slender link at the triangle inequality's edge, breaks it
+    # change that reproduces the base parameters; on this log a link's inertia about its COM
+    # comes out indefinite
     out = tmp_path / "plain"
     argv = [
         "identify",
@@ -169,4 +170,4 @@ def test_plain_fit_refuses_a_non_physical_machine_file(logs, tmp_path, capsys):
     assert not (out / "machine.toml").exists()
     report = json.loads((out / "report.json").read_text())
     assert report["full_rank"] and not report["physical"] and not report["success"]
-    assert any("I1 + I2 >= I3" in v for v in report["violations"])
+    assert any("principal moments" in v for v in report["violations"])

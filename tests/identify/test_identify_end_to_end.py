@@ -124,11 +124,9 @@ def _exact(prior, truth, traj):
 
 def test_exact_data_recover_base_parameters_to_1e8(prior, truth):
     t, q, qd, qdd, tau = _exact(prior, truth, multisine(prior, fs=50.0, T=30.0))
-    # the plain fit's standard parameters keep the file's Ixx, Iyy, which a larger identified
-    # boom Izz puts outside the triangle inequality: reported, not written
-    with pytest.warns(IdentificationWarning, match="not physical"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", IdentificationWarning)
         r = identify_samples(prior, q, qd, qdd, tau, t=t)
-    assert r.identified is None and not r.success
     beta_true = r.base.matrix @ standard_parameters(truth, friction="joint")
     np.testing.assert_allclose(r.wls.beta, beta_true, rtol=1e-8)
     np.testing.assert_allclose(r.ols.beta, beta_true, rtol=1e-8)

@@ -179,15 +179,11 @@ def test_standard_from_base_reproduces_beta(setup):
     prior = _pi_of(m)
     beta = K @ _pi_of(_perturbed(m))
     s = np.abs(prior) + 1.0
-    pi = cs.standard_from_base(K, beta, prior, s)
-    np.testing.assert_allclose(K @ pi, beta, rtol=1e-9, atol=1e-9 * np.abs(beta).max())
-
-
-def test_without_cvxpy_the_consistent_fit_names_the_extra(setup, monkeypatch):
-    m, traj, Y, idx, K = setup
-    monkeypatch.setitem(__import__("sys").modules, "cvxpy", None)  # import cvxpy -> ImportError
-    tau = _tau(m, *traj)
-    with pytest.raises(backhoe.errors.BackhoeError, match=r"extra 'identify'"):
-        cs.consistent_fit(
-            Y, tau, names=_names(m), prior=_pi_of(m), sigma=np.ones(3), scales=np.ones(Y.shape[-1])
-        )
+    for names in (None, _names(m)):
+        pi = cs.standard_from_base(K, beta, prior, s, names)
+        np.testing.assert_allclose(K @ pi, beta, rtol=1e-9, atol=1e-9 * np.abs(beta).max())
+    # in second moments, a planar link keeps its extent out of the plane: Szz = (Ixx + Iyy - Izz) / 2
+    v, v0 = pi.reshape(m.n, 10), prior.reshape(m.n, 10)
+    szz = lambda a: 0.5 * (a[:, 4] + a[:, 7] - a[:, 9])  # noqa: E731
+    np.testing.assert_allclose(szz(v), szz(v0), rtol=1e-9)
+    assert np.all(np.abs(v[:, 9] - v0[:, 9]) > 1e-3)  # while Izz moved

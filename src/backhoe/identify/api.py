@@ -230,7 +230,7 @@ def identify_samples(
         if not cfit.solved:
             messages.append(f"the consistent fit's solver ended with status '{cfit.status}'")
     else:
-        pi = standard_from_base(base.matrix, wls.beta, prior, scales)
+        pi = standard_from_base(base.matrix, wls.beta, prior, scales, names)
     violations = tuple(physical_violations(names, pi))
     identified = None
     if violations:

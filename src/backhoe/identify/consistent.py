@@ -38,6 +38,7 @@ __all__ = [
     "physical_violations",
     "pseudo_inertia",
     "standard_from_base",
+    "second_moment_map",
     "REGULARISATION",
     "MARGIN",
 ]
@@ -187,11 +188,38 @@ def parameter_scales(machine, names, Y, tau) -> np.ndarray:
     return s
 
 
-def standard_from_base(matrix, beta, prior, scales) -> np.ndarray:
+def second_moment_map(names) -> np.ndarray:
+    """T (p, p) with pi = T sigma: sigma holds each link's second moments of mass about its
+    frame's origin, Sigma_o = 0.5 tr(I_o) 1 - I_o (entries Sxx, Sxy, Sxz, Syy, Syz, Szz in the
+    places of Ixx, ..., Izz), in place of the inertia entries; every other entry is itself."""
+    T = np.eye(len(names))
+    row = {"Ixx": "Ixx", "Ixy": "Ixy", "Ixz": "Ixz", "Iyy": "Iyy", "Iyz": "Iyz", "Izz": "Izz"}
+    # I_o = tr(Sigma) 1 - Sigma: Ixx = Syy + Szz, Iyy = Sxx + Szz, Izz = Sxx + Syy, Ixy = -Sxy
+    sums = {"Ixx": ("Iyy", "Izz"), "Iyy": ("Ixx", "Izz"), "Izz": ("Ixx", "Iyy")}
+    for idx in links_of(names).values():
+        for k in row:
+            T[idx[k], idx[k]] = 0.0
+        for k, (a, b) in sums.items():
+            T[idx[k], idx[a]] = T[idx[k], idx[b]] = 1.0
+        for k in ("Ixy", "Ixz", "Iyz"):
+            T[idx[k], idx[k]] = -1.0
+    return T
+
+
+def standard_from_base(matrix, beta, prior, scales, names=None) -> np.ndarray:
     """Standard parameters (p,) that reproduce beta: the prior moved by the smallest change in
-    scaled units, ``pi = pi0 + S (K S)^+ (beta - K pi0)`` with K = ``matrix`` (b, p), S = diag(s)."""
+    scaled units, ``pi = pi0 + S (K S)^+ (beta - K pi0)`` with K = ``matrix`` (b, p), S = diag(s).
+
+    With `names`, the change is smallest in the links' second moments of mass (sigma of
+    :func:`second_moment_map`) instead of their inertia entries: a larger identified Izz of a
+    planar link then spreads over its in-plane second moments (Sxx, Syy) and leaves its extent
+    out of the plane (Szz) as the machine file has it, where the inertia entries' minimum would
+    raise Izz alone and soon break the triangle inequality Ixx + Iyy >= Izz (= Szz >= 0)."""
     K, beta, prior, s = (np.asarray(x, dtype=float) for x in (matrix, beta, prior, scales))
-    return prior + s * (np.linalg.pinv(K * s) @ (beta - K @ prior))
+    T = np.eye(len(prior)) if names is None else second_moment_map(names)
+    KT = K @ T
+    sigma0 = np.linalg.solve(T, prior)
+    return T @ (sigma0 + s * (np.linalg.pinv(KT * s) @ (beta - K @ prior)))
 
 
 def consistent_fit(
