@@ -19,6 +19,7 @@ from backhoe.cli import (
     convert,
     cycles,
     dynamics,
+    excite,
     export,
     hydraulics,
     identify,
@@ -51,6 +52,7 @@ def build_parser() -> argparse.ArgumentParser:
         lift,
         report,
         export,
+        excite,
         identify,
     ):
         group.add_parsers(sub)
