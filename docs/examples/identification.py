@@ -3,9 +3,10 @@
 1. A "true" machine: the mini-backhoe preset with masses +-30 %, COMs moved up to 5 cm,
    inertias +-30 % (identify.synthetic.perturbed_machine, seed 3) and joint friction the
    preset does not have (viscous 250, 120, 60 N m s/rad; Coulomb 180, 90, 40 N m).
-2. Its simulated log on an exciting trajectory (three sines per joint within 70 % of the
-   stroke-derived joint ranges, 40 s at 200 Hz) with 1e-4 rad angle noise and 1 bar chamber
-   pressure noise: OUT/run.csv in backhoe's own column names.
+2. Its simulated log on the excitation `backhoe excite` designed for the preset with joint
+   friction (docs/examples/identification-excitation.toml: ``backhoe excite --machine
+   mini-backhoe --friction joint --periods 6 --out ...``, 60 s), sampled at 200 Hz, with 1e-4
+   rad angle noise and 1 bar chamber pressure noise: OUT/run.csv in backhoe's own column names.
 3. ``backhoe identify --machine mini-backhoe --log OUT/run.csv --out OUT/fit --consistent``.
 4. The identified machine against the truth on a different cycle (paper-dig).
 
@@ -32,32 +33,21 @@ from backhoe.identify.parameters import standard_parameters
 from backhoe.identify.synthetic import machine_friction, perturbed_machine, synthetic_log
 
 FIGURES = Path(__file__).parents[1] / "figures"
+EXCITATION = Path(__file__).parent / "identification-excitation.toml"
 FV = np.array([250.0, 120.0, 60.0])  # N m s/rad
 FC = np.array([180.0, 90.0, 40.0])  # N m
 
 
-def multisine(machine, *, fs=200.0, T=40.0, seed=0):
-    """(t, q, qd, qdd): three sines per joint within 70 % of the stroke-derived joint range."""
-    lim = backhoe.joint_limits(machine)
-    t = np.arange(0.0, T, 1.0 / fs)
-    rng = np.random.default_rng(seed)
-    mid, amp = lim.mean(axis=1), 0.35 * (lim[:, 1] - lim[:, 0])
-    q, qd, qdd = (np.zeros((t.size, machine.n)) for _ in range(3))
-    for j in range(machine.n):
-        for f in (0.21, 0.47, 0.83):  # Hz
-            a, ph, w = amp[j] / 3, rng.uniform(0, 2 * np.pi), 2 * np.pi * f * (1 + 0.17 * j)
-            q[:, j] += a * np.sin(w * t + ph)
-            qd[:, j] += a * w * np.cos(w * t + ph)
-            qdd[:, j] -= a * w * w * np.sin(w * t + ph)
-        q[:, j] += mid[j]
-    return t, q, qd, qdd
+def trajectory(machine):
+    """The designed excitation sampled at 200 Hz (t, q, qd, qdd exactly, analytic)."""
+    return backhoe.sample_cycle(machine, backhoe.load_cycle(str(EXCITATION)), dt=0.005)
 
 
 def run(out: Path) -> dict:
     prior = backhoe.load_machine("mini-backhoe")
     truth = perturbed_machine(prior, seed=3).replace(friction_viscous=FV, friction_coulomb=FC)
     log = synthetic_log(
-        out / "run.csv", truth, multisine(prior), friction=machine_friction(truth, "joint"),
+        out / "run.csv", truth, trajectory(prior), friction=machine_friction(truth, "joint"),
         angle_noise=1e-4, pressure_noise=1e5, seed=1,
     )  # fmt: skip
     argv = ["identify", "--machine", "mini-backhoe", "--log", str(log.path),
