@@ -92,9 +92,8 @@ def test_base_parameters_within_three_sigma(run, truth):
     # and the fit is informative: the uncertainty is small against the prior's error
     prior_beta = run.base.matrix @ run.prior
     moved = np.abs(prior_beta - beta_true) > 10 * run.wls.std
-    assert (
-        moved.sum() >= 10
-    )  # of 15 (11 on this log: boom.my, boom.Izz, arm.Izz, bucket.Izz are closer)
+    # 11 of 15 here: the prior is within 10 sigma on boom.my and the three Izz
+    assert moved.sum() >= 10
 
 
 def test_consistent_fit_is_physical_and_agrees_with_base_fit(run, prior, truth):
