@@ -171,3 +171,29 @@ def test_plain_fit_refuses_a_non_physical_machine_file(logs, tmp_path, capsys):
     report = json.loads((out / "report.json").read_text())
     assert report["full_rank"] and not report["physical"] and not report["success"]
     assert any("principal moments" in v for v in report["violations"])
+
+
+def _column_map(path, bucket_column):
+    path.write_text(
+        'time = { column = "t_s", unit = "s" }\n[angles]\n'
+        'boom = { column = "q_boom_rad", unit = "rad" }\narm = { column = "q_arm_rad", unit = "rad" }\n'
+        f'bucket = {{ column = "{bucket_column}", unit = "rad" }}\n[pressures]\n'
+        + "".join(
+            f'{c} = {{ cap = {{ column = "p_{c}_cap_pa", unit = "Pa" }}, rod = {{ column = "p_{c}_rod_pa", unit = "Pa" }} }}\n'
+            for c in ("boom", "arm", "bucket")
+        )
+    )
+    return path
+
+
+def test_columns_map_is_used(logs, tmp_path, capsys):
+    base = ["identify", "--machine", "mini-backhoe", "--log", str(logs["good"]), "--no-figures"]
+    good = _column_map(tmp_path / "good.toml", "q_bucket_rad")
+    assert main(argv=[*base, "--columns", str(good), "--out", str(tmp_path / "a")]) in (0, 3)
+    assert json.loads((tmp_path / "a" / "report.json").read_text())["rank"] == 15
+    # a map naming a column the log does not have: the reader's one-line error, exit 2
+    bad = _column_map(tmp_path / "bad.toml", "bucket_angle")
+    capsys.readouterr()
+    assert main(argv=[*base, "--columns", str(bad), "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "bucket_angle" in err
