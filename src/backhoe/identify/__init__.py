@@ -9,7 +9,9 @@ Salcudean 1999 for excavator arms).
 
 from backhoe.identify.api import Identification, identify
 from backhoe.identify.base import BaseParameters, base_parameters
+from backhoe.identify.excitation import Excitation, design_excitation
 from backhoe.identify.fit import IdentificationWarning
+from backhoe.identify.log import MachineLog, read_log
 from backhoe.identify.parameters import (
     FRICTION_PARAMETERS,
     LINK_PARAMETERS,
@@ -18,6 +20,7 @@ from backhoe.identify.parameters import (
     standard_parameters,
 )
 from backhoe.identify.regressor import regressor
+from backhoe.identify.signals import filter_log
 
 __all__ = [
     "LINK_PARAMETERS",
@@ -31,4 +34,9 @@ __all__ = [
     "identify",
     "Identification",
     "IdentificationWarning",
+    "design_excitation",
+    "Excitation",
+    "read_log",
+    "MachineLog",
+    "filter_log",
 ]
