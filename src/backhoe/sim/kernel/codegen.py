@@ -5,7 +5,8 @@ relief-pressure force limits, joint-space end-stops and friction, no noise; cycl
 Everything in the loop is generated as straight-line code on scalars for the machine at hand
 and compiled with numba: the closed forms (M and C qd + G from the Lagrange-Euler derivation,
 with the numbers substituted and common subexpressions eliminated, printed by
-:func:`backhoe.dynamics.lagrange.function_source`), the solve for qdd (the adjugate for 3 joints, else Gaussian elimination), and the
+:func:`backhoe.dynamics.lagrange.function_source`), the solve for qdd (the adjugate for 3 joints
+and for the last 3 of a swing decoupled in M, else Gaussian elimination), and the
 RK4 stages, unrolled over the joints. Scalars stay in registers, which is what makes a step cost
 well under a microsecond; the same loop over small arrays ran 2-3 times slower. The moment arms
 (:mod:`.arms`) and the soil (:mod:`.soil`) are numba ``register_jitable`` functions the
@@ -22,13 +23,14 @@ it is compiled in memory.
 from __future__ import annotations
 
 import functools
+import re
 from collections import namedtuple
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from backhoe.dynamics import cache, lagrange, newton_euler, point_mass, tracing
+from backhoe.dynamics import cache, lagrange, newton_euler, point_mass, swing, tracing
 from backhoe.model import constants
 from backhoe.sim.kernel import arms, hydraulic
 from backhoe.sim.kernel import soil as kernel_soil
@@ -81,6 +83,7 @@ _DEPENDS = (
         lagrange.__file__,
         tracing.__file__,
         point_mass.__file__,
+        swing.__file__,
         newton_euler.__file__,
         soil_models.__file__,
         soil_interaction.__file__,
@@ -105,10 +108,19 @@ def available() -> bool:
 #: loop, throughput / latency [ns/state] (2026-12-17, load 3.1): 4-DOF traced 91 / 94, SymPy
 #: 143 / 147; 3-DOF traced 39 / 43, SymPy 16 / 38. So SymPy for 3 joints, traced beyond.
 TRACED = {3: False}
+#: beyond 3 joints, a swing decoupled in M (dynamics.swing) takes the sub-chain's forms and the
+#: swing's terms (True) instead of the traced recursion. bench_closed_forms.py: see
+#: benchmarks/SIMULATE.md (2026-12-17, rigid4)
+SWING = {}
 
 
 def _closed_forms(
-    machine, dynamics: str, gravity: str | None, traced: bool | None = None, point: bool = False
+    machine,
+    dynamics: str,
+    gravity: str | None,
+    traced: bool | None = None,
+    point: bool = False,
+    decoupled: bool | None = None,
 ) -> list[str]:
     """Sources of ``dynamics(q0.., d0.., gx, gy, gz)`` -> the tuple (M row-major, C qd + G) and,
     if named, ``gravity(q0.., gx, gy, gz)`` -> the tuple G, for this machine's numbers [SI,
@@ -117,7 +129,9 @@ def _closed_forms(
     once per stage and shares them with the moment arms). `traced` (default: TRACED by n,
     else True) picks the traced recursion over SymPy's closed forms; `point`, for a point mass
     on the last link (the unit payload, no `gravity`), J^T J and J^T (Jdot qd - g) from the
-    point's Jacobian (dynamics.point_mass)."""
+    point's Jacobian (dynamics.point_mass); `decoupled` (default: SWING by n, else True), for
+    a traced or point-mass machine of more than 3 joints whose swing is decoupled in M, the
+    sub-chain's forms (SymPy's, or the point mass's) and the swing's terms (dynamics.swing)."""
     n = machine.n
     traced = TRACED.get(n, True) if traced is None else traced
     qs = ", ".join(f"q{i}" for i in range(n))
@@ -133,6 +147,9 @@ def _closed_forms(
         return ["@_jit\n" + body, "@_jit\n" + wrapper]
 
     sources = _point_sources if point else _traced_sources if traced else _sympy_sources
+    decoupled = SWING.get(n, True) if decoupled is None else decoupled
+    if n > 3 and (traced or point) and decoupled and swing.decoupled(machine):
+        sources = functools.partial(_swing_sources, point=point)
     out = []
     for name, rates, body in sources(machine, dynamics, gravity, ds):
         out += wrap(name, rates, body)
@@ -145,6 +162,23 @@ def _traced_sources(machine, dynamics, gravity, ds):
     if gravity is not None:
         out.append((gravity, "", tracing.closed_form_lines(machine, f"{gravity}_cs", "gravity")))
     return [(name, rates, "\n".join(lines)) for name, rates, lines in out]
+
+
+def _swing_sources(machine, dynamics, gravity, ds, point=False):
+    """(name, rates, source of name_cs) of a machine whose swing is decoupled in M
+    (dynamics.swing): the sub-chain's forms ``{dynamics}_sub`` (SymPy's for 3 joints, the
+    point mass's with `point`) and the swing's terms around them; G alone stays traced."""
+    sub = swing.sub_chain(machine)
+    inner = _closed_forms(sub, f"{dynamics}_sub", None, point=point)[
+        0
+    ]  # "@_jit\n" + {dynamics}_sub_cs
+    lines = swing.swing_lines(machine, f"{dynamics}_cs", f"{dynamics}_sub_cs")
+    out = [(dynamics, f", {ds}", inner[len("@_jit\n") :] + "\n\n\n@_jit\n" + "\n".join(lines))]
+    if gravity is not None:
+        out.append(
+            (gravity, "", "\n".join(tracing.closed_form_lines(machine, f"{gravity}_cs", "gravity")))
+        )
+    return out
 
 
 def _point_sources(machine, dynamics, gravity, ds):
@@ -162,9 +196,18 @@ def _point_sources(machine, dynamics, gravity, ds):
 POINT_UNIT = {3: False}
 
 
+#: the unit payload's point-mass forms with a decoupled swing split as the plant's (True) or
+#: whole (False). In the compiled loop alone the split is faster (bench_closed_forms.py, 4-DOF
+#: 16 against 23 ns/state thread CPU), in the kernel slower: the 4-DOF loam run fell from
+#: 1115-1147x to 987-1031x real time (thread CPU, alternating, load 4.5-5, 2026-12-17)
+SWING_UNIT = {}
+
+
 def _unit_forms(unit) -> list[str]:
-    """The unit payload's closed forms dyn_unit / dyn_unit_cs (see POINT_UNIT)."""
-    return _closed_forms(unit, "dyn_unit", None, point=POINT_UNIT.get(unit.n, True))
+    """The unit payload's closed forms dyn_unit / dyn_unit_cs (see POINT_UNIT, SWING_UNIT)."""
+    point = POINT_UNIT.get(unit.n, True)
+    return _closed_forms(unit, "dyn_unit", None, point=point,
+                         decoupled=SWING_UNIT.get(unit.n, False))  # fmt: skip
 
 
 def _sympy_sources(machine, dynamics, gravity, ds):
@@ -321,23 +364,17 @@ def _kernel_source(
             emit(ind, *_CRAMER3.format(a0=a.format(j=0), a1=a.format(j=1),
                                        a2=a.format(j=2)).strip().splitlines())  # fmt: skip
             return
-        # Gaussian elimination on the symmetric positive definite M, no pivoting; the exact
-        # zeros (and what they would add: exact zeros) left out, fill-in tracked
-        zero = set(zeros)
-        for r in J:
-            for j in range(r + 1, n):
-                if (j, r) in zero:
-                    continue
-                emit(ind, f"fac = A{j}{r} / A{r}{r}")
-                for c in (c for c in range(r + 1, n) if (r, c) not in zero):
-                    emit(ind, f"A{j}{c} = -fac * A{r}{c}" if (j, c) in zero
-                         else f"A{j}{c} -= fac * A{r}{c}")  # fmt: skip
-                    zero.discard((j, c))
-                emit(ind, f"e{j} -= fac * e{r}")
-        for r in reversed(J):
-            terms = "".join(f" - A{r}{c} * {a.format(j=c)}" for c in range(r + 1, n)
-                            if (r, c) not in zero)  # fmt: skip
-            emit(ind, f"{a.format(j=r)} = (e{r}{terms}) / A{r}{r}")
+        # a swing decoupled in M (its rows and columns zero against the last three joints'):
+        # the last three by the adjugate as for 3 joints (one division), the first k below
+        split = all((r, c) in zeros for r in range(k) for c in range(k, n)) and not any(
+            (r, c) in zeros for r in range(k, n) for c in range(k, n)
+        )
+        if split:
+            cramer = re.sub(r"A(\d)(\d)", lambda x: f"A{int(x[1]) + k}{int(x[2]) + k}", _CRAMER3)
+            cramer = re.sub(r"\be(\d)\b", lambda x: f"e{int(x[1]) + k}", cramer)
+            emit(ind, *cramer.format(**{f"a{c}": a.format(j=k + c) for c in C3}).strip()
+                 .splitlines())  # fmt: skip
+        _eliminate(emit, ind, a, range(k) if split else J, zeros)
 
     outs = ", ".join(KernelOut._fields)
     emit(0, "@_jit", "def run(a, out):")
@@ -470,6 +507,27 @@ def _kernel_source(
     emit(1, *(f"ST[{2 * n + c}] = nf{c}" for c in C3))
     emit(1, f"ST[{2 * n + 3}], ST[{2 * n + 4}] = first, nonfin", "return ran")
     return "\n".join(L)
+
+
+def _eliminate(emit, ind: int, a: str, J: range, zeros) -> None:
+    """a{j} for j in J: Gaussian elimination on the rows and columns J of the symmetric
+    positive definite M, no pivoting; the exact zeros (and what they would add: exact zeros)
+    left out, fill-in tracked."""
+    zero = set(zeros)
+    for r in J:
+        for j in range(r + 1, J.stop):
+            if (j, r) in zero:
+                continue
+            emit(ind, f"fac = A{j}{r} / A{r}{r}")
+            for c in (c for c in range(r + 1, J.stop) if (r, c) not in zero):
+                emit(ind, f"A{j}{c} = -fac * A{r}{c}" if (j, c) in zero
+                     else f"A{j}{c} -= fac * A{r}{c}")  # fmt: skip
+                zero.discard((j, c))
+            emit(ind, f"e{j} -= fac * e{r}")
+    for r in reversed(J):
+        terms = "".join(f" - A{r}{c} * {a.format(j=c)}" for c in range(r + 1, J.stop)
+                        if (r, c) not in zero)  # fmt: skip
+        emit(ind, f"{a.format(j=r)} = (e{r}{terms}) / A{r}{r}")
 
 
 def _stats_lines(ind: int, n: int) -> list[str]:
