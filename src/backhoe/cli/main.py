@@ -22,6 +22,7 @@ from backhoe.cli import (
     excite,
     export,
     hydraulics,
+    identify,
     lift,
     report,
     simulate,
@@ -52,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
         report,
         export,
         excite,
+        identify,
     ):
         group.add_parsers(sub)
     return p
