@@ -151,7 +151,7 @@ def cmd_excite(args) -> int:
         print(dumps(out))
     else:
         _print(machine, out, args.out)
-    return 0
+    return 0 if exc.success else 3  # as simulate and identify: it ran, the design did not hold
 
 
 def add_parsers(sub) -> None:
