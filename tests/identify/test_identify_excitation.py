@@ -220,7 +220,8 @@ def test_cli_excite_writes_a_cycle_that_backhoe_cycle_runs(capsys, tmp_path):
 
     d = json.loads(text)
     assert list(d)[0] == "success"
-    assert code == (0 if d["success"] else 3), err  # 3: ran, but the design broke a limit or stalled
+    # 3: it ran, but the design broke a limit or stalled
+    assert code == (0 if d["success"] else 3), err
     assert d["condition"] < d["condition_start"]
     assert [j["joint"] for j in d["joints"]] == ["boom", "arm", "bucket"]
     assert load_cycle(out).segments[0].kind == "fourier"
