@@ -647,10 +647,10 @@ def _module_source(plant, model, unit, on_disk: bool) -> str:
         "from backhoe.sim.kernel.arms import moment_arms_cs as arms_cs\n"
         "from backhoe.sim.kernel.soil import soil_on_tip_cs, tip_force_torques_cs\n\n"
         # fastmath without its no-NaN/no-Inf assumptions: the loop tests isfinite
-        f"_jit = njit(cache={on_disk}, error_model='numpy', nogil=True, fastmath={_FASTMATH!r}, _nrt=False)\n"
-        # sincos without reassoc, which would fold its two-term pi/2 (its flags survive inlining)
+        f"_jit = njit(cache={on_disk}, error_model='numpy', nogil=True, fastmath={_flags(_FASTMATH)}, _nrt=False)\n"
+        # sincos never with reassoc, which would fold its two-term pi/2 (its flags survive inlining)
         f"_sjit = njit(cache={on_disk}, error_model='numpy', nogil=True, "
-        f"fastmath={set(tracing.FASTMATH)!r}, _nrt=False)",
+        f"fastmath={_flags(tracing.FASTMATH)}, _nrt=False)",
     ]
     if model is None:
         parts += _closed_forms(plant, "dyn_plant", "grav_model")
@@ -696,9 +696,19 @@ def _zeros_of(src: str, n: int) -> frozenset:
 
 
 #: LLVM's fast-math flags the torque kernel is compiled with: contraction into fused
-#: multiply-adds, reassociation, reciprocals, no signed zeros (about 15 % faster; results move
-#: by rounding, 1e-16 rad over a cycle)
-_FASTMATH = {"contract", "reassoc", "arcp", "nsz"}
+#: multiply-adds, reciprocals, no signed zeros. No reassociation: numba links a copy of every
+#: callee (dyn_*_cs, turned, loop, the soil) into each caller's module and optimises it again
+#: there, and the process runs whichever copy it loaded first (the callees' own after a fresh
+#: compile, the entry's after a cache load); reassociation is not idempotent, so the copies
+#: differed by rounding and a compiled kernel gave other numbers than the same kernel loaded
+#: from the cache (soil runs, 4-DOF; tests/sim/test_kernel.py, benchmarks/SIMULATE.md)
+_FASTMATH = {"contract", "arcp", "nsz"}
+
+
+def _flags(flags) -> str:
+    """A set literal of fast-math flags in sorted order (the generated source is the same in
+    every process, whatever PYTHONHASHSEED)."""
+    return "{" + ", ".join(repr(f) for f in sorted(flags)) + "}"
 
 
 # (cos, sin) of a + d from c = cos a, s = sin a and d: two terms of the angle sum with the
