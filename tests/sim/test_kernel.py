@@ -463,6 +463,44 @@ def test_unwritable_cache_dir_still_runs(warm, tmp_path, requires_numba):
     assert got["q_end"] == _probe(warm[0])["q_end"]
 
 
+BITS = """
+import hashlib, json, backhoe
+from backhoe.sim.kernel import codegen
+from backhoe.sim.plant import payload_unit
+m = backhoe.load_machine("mini-backhoe")
+r = backhoe.simulate(m, "work-cycle", dt=1e-2, soil="loam", terrain="flat:-0.6", fast=True)
+b = codegen.build(m, None, payload_unit(m))
+h = hashlib.sha256()
+for a in (r.q, r.qd, r.qdd, r.tau, r.soil_force, r.payload_volume):
+    h.update(a.tobytes())
+print(json.dumps(dict(compiled=b.compiled, compiled_hit=b.compiled_hit, digest=h.hexdigest())))
+"""
+
+
+@pytest.mark.xfail(
+    "reassoc" in codegen._FASTMATH, strict=True,
+    reason="reassociation makes numba's per-caller copies of the callees differ (codegen._FASTMATH)",
+)  # fmt: skip
+def test_compiled_and_cache_loaded_kernels_give_the_same_bits(tmp_path, requires_numba):
+    """The process that compiles the soil kernel into an empty cache and a later one that loads
+    it from numba's cache give every series bit for bit. With reassociation in the kernel's
+    fast-math flags they do not (2026-12-18: q, qd, tau of this run differ at rounding level,
+    amplified by the stalled cut at -0.6 m): numba links a re-optimised copy of each callee
+    into each caller, and which copy runs depends on the load order (codegen._FASTMATH).
+    Without it they agree (run then: 25 s, the soil kernel's compile)."""
+    env = dict(os.environ, BACKHOE_CACHE_DIR=str(tmp_path), PYTHONPATH=SRC)
+
+    def run():
+        out = subprocess.run([sys.executable, "-c", BITS], env=env, capture_output=True,
+                             text=True, check=True)  # fmt: skip
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    fresh, loaded = run(), run()
+    assert fresh["compiled"] and not fresh["compiled_hit"]
+    assert loaded["compiled_hit"] and not loaded["compiled"]
+    assert fresh["digest"] == loaded["digest"]
+
+
 def test_cache_write_is_atomic_and_reports_unwritable(tmp_path, monkeypatch):
     monkeypatch.setenv("BACKHOE_CACHE_DIR", str(tmp_path))
     path = cache.write("kind", "entry", b"one")

@@ -696,13 +696,16 @@ def _zeros_of(src: str, n: int) -> frozenset:
 
 
 #: LLVM's fast-math flags the torque kernel is compiled with: contraction into fused
-#: multiply-adds, reciprocals, no signed zeros. No reassociation: numba links a copy of every
-#: callee (dyn_*_cs, turned, loop, the soil) into each caller's module and optimises it again
-#: there, and the process runs whichever copy it loaded first (the callees' own after a fresh
-#: compile, the entry's after a cache load); reassociation is not idempotent, so the copies
-#: differed by rounding and a compiled kernel gave other numbers than the same kernel loaded
-#: from the cache (soil runs, 4-DOF; tests/sim/test_kernel.py, benchmarks/SIMULATE.md)
-_FASTMATH = {"contract", "arcp", "nsz"}
+#: multiply-adds, reassociation, reciprocals, no signed zeros (about 15 % faster; results move
+#: by rounding, 1e-16 rad over a cycle). Reassociation costs reproducibility: numba links a
+#: copy of every callee (dyn_*_cs, turned, loop, the soil) into each caller's module and
+#: optimises it again there, the process runs whichever copy it loaded first (the callees' own
+#: after a fresh compile, the entry's after a cache load), and reassociation is not idempotent,
+#: so a kernel compiled in the process gives other numbers (1e-16, amplified by chaotic runs)
+#: than the same kernel loaded from numba's cache. Without "reassoc" the two agree bit for bit
+#: (tests/sim/test_kernel.py), but the kernel is 10-15 % slower, soil runs about 30 %
+#: (benchmarks/SIMULATE.md, 2026-12-18, determinism)
+_FASTMATH = {"contract", "reassoc", "arcp", "nsz"}
 
 
 def _flags(flags) -> str:
