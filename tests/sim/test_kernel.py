@@ -501,6 +501,23 @@ def test_compiled_and_cache_loaded_kernels_give_the_same_bits(tmp_path, requires
     assert fresh["digest"] == loaded["digest"]
 
 
+def test_compiled_on_disk_finds_numbas_cache_below_numba_cache_dir(tmp_path, monkeypatch):
+    """With NUMBA_CACHE_DIR set numba writes its index below it, in a folder of its own naming
+    (seen with numba 0.68: kernel_<hash>/k_<key>.run-<line>.py311.nbi), not next to the module;
+    the compile notice then appeared on every run."""
+    numba = pytest.importorskip("numba")
+    module = tmp_path / "backhoe" / "kernel" / "k_abc.py"
+    b = codegen.Build(kernel=None, key="abc", source_hit=True, path=str(module))
+    monkeypatch.setattr(numba.config, "CACHE_DIR", str(tmp_path / "numba"))
+    assert not b.compiled_on_disk()
+    index = tmp_path / "numba" / "kernel_0123" / "k_abc.run-180.py311.nbi"
+    index.parent.mkdir(parents=True)
+    index.write_bytes(b"")
+    assert b.compiled_on_disk()
+    monkeypatch.setattr(numba.config, "CACHE_DIR", "")
+    assert not b.compiled_on_disk()
+
+
 def test_cache_write_is_atomic_and_reports_unwritable(tmp_path, monkeypatch):
     monkeypatch.setenv("BACKHOE_CACHE_DIR", str(tmp_path))
     path = cache.write("kind", "entry", b"one")

@@ -757,11 +757,16 @@ class Build:
         return sum(self.kernel.stats.cache_misses.values()) > 0
 
     def compiled_on_disk(self) -> bool:
-        """Whether numba's cache holds this kernel (its index file next to the module)."""
+        """Whether numba's cache holds this kernel (its index file next to the module, or below
+        NUMBA_CACHE_DIR when that is set: numba then writes there)."""
         if self.path is None:
             return False
         p = Path(self.path)
-        return any((p.parent / "__pycache__").glob(f"{p.stem}.run-*.nbi"))
+        index = f"{p.stem}.run-*.nbi"
+        if any((p.parent / "__pycache__").glob(index)):
+            return True
+        moved = numba.config.CACHE_DIR if numba is not None else ""
+        return bool(moved) and any(Path(moved).rglob(index))
 
 
 def build(machine, model=None, unit=None) -> Build:
