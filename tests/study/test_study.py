@@ -353,3 +353,18 @@ def test_a_worker_killed_mid_run_loses_no_rollout(gains_soils, tmp_path, require
     assert [r["rollout"] for r in got] == list(range(len(rows)))
     _same_rows(got, rows)
     assert done.rollouts == len(rows)
+
+
+def test_a_task_runs_its_batch_on_the_workers_threads_not_every_core():
+    """On a worker the batch gets the worker's thread count (a LocalCluster of one worker per
+    core would otherwise run cores^2 threads); off a worker, None (one per core)."""
+    distributed = _require("distributed")
+    from backhoe.study.run import worker_threads
+
+    assert worker_threads() is None
+    with (
+        distributed.LocalCluster(n_workers=1, threads_per_worker=3, processes=False,
+                                 dashboard_address=None) as cluster,
+        distributed.Client(cluster) as client,
+    ):  # fmt: skip
+        assert client.submit(worker_threads, pure=False).result() == 3

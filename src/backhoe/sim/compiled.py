@@ -4,7 +4,6 @@ the GIL and the rollouts are independent)."""
 
 from __future__ import annotations
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -103,7 +102,7 @@ def _run_simd(run, rec, euler, tol, keep, rollout) -> np.ndarray:
     )  # fmt: skip
     kp, kd = (np.broadcast_to(x, (B, m.n)) for x in (ctrl.kp, ctrl.kd))
     works = simd.pack(run.q0, run.qd0, kp, kd)
-    with ThreadPoolExecutor(max_workers=min(len(works), os.cpu_count() or 1)) as pool:
+    with ThreadPoolExecutor(max_workers=min(len(works), run.threads)) as pool:
         list(pool.map(lambda w: kernel(a, w, N), works))
     stats, last, bad = simd.unpack(works, B)
     rec.stats[:] = stats
@@ -156,7 +155,7 @@ def run_compiled(run) -> Recording:
     else:  # rollout 0 first (it compiles the kernel on a first call), then the rest in parallel
         ran = [rollout(0)]
         if B > 1:
-            with ThreadPoolExecutor(max_workers=min(B - 1, os.cpu_count() or 1)) as pool:
+            with ThreadPoolExecutor(max_workers=min(B - 1, run.threads)) as pool:
                 ran += list(pool.map(rollout, range(1, B)))
         ran = np.array(ran)
     shortest = int(ran.min())

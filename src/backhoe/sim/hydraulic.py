@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
 from collections import namedtuple
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -400,7 +399,7 @@ def run_hydraulic(hrun) -> HydraulicRecording:
     # compiled kernel releases the GIL and the rollouts are independent
     results = [rollout(0)]
     if B > 1:
-        workers = 1 if hrun.mode == 3 or not kernel.available() else (os.cpu_count() or 1)
+        workers = 1 if hrun.mode == 3 or not kernel.available() else hrun.threads
         with ThreadPoolExecutor(max_workers=min(B - 1, workers)) as pool:
             results += list(pool.map(rollout, range(1, B)))
     ran = np.array([r for r, _ in results])
@@ -576,6 +575,7 @@ class HydRun:
     force_limits: bool = True
     _table: np.ndarray | None = None
     record: dict = dataclasses.field(default_factory=lambda: recorded_hydraulic("all"))
+    threads: int = 1  # a batch's threads (simulate's `threads`)
 
     @property
     def B(self) -> int:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +38,7 @@ from backhoe.soil.interaction import MOBILISATION_DISTANCE
 
 __all__ = ["Run", "prepare", "INTEGRATORS", "MAX_SAMPLES", "MAX_NUMPY_STEPS",
            "TRACKING_TOLERANCE", "MAX_GAINS_BYTES", "cycle_duration_bound", "real", "time_grid",
-           "check_size", "RECORDABLE", "recorded"]  # fmt: skip
+           "check_size", "RECORDABLE", "recorded", "batch_threads"]  # fmt: skip
 
 INTEGRATORS = ("rk4", "solve_ivp", "semi-implicit-euler")
 #: the fixed-step integrators: the controller is digital, sampled once per step at 1/dt
@@ -69,6 +70,13 @@ def recorded(record, *, names=RECORDABLE) -> tuple:
     if unknown:
         raise InputError(f"`record` names {unknown}, which are not among {names}")
     return tuple(x in listed for x in names)
+
+
+def batch_threads(threads) -> int:
+    """simulate's `threads`: None for one per core, else an integer >= 1."""
+    if threads is None:
+        return os.cpu_count() or 1
+    return real("threads", threads, low=1, strict=False, integer=True)
 
 
 def real(name, value, *, low=None, strict=True, integer=False):
@@ -157,6 +165,7 @@ class Run:
     atol: float
     tracking_tolerance: float | None
     use_fast: bool = False
+    threads: int = 1  # a batch's threads (simulate's `threads`)
     record: tuple = (True,) * len(RECORDABLE)  # the kept time series, one bool per RECORDABLE
 
     @property

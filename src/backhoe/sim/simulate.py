@@ -23,7 +23,14 @@ from backhoe.sim.ivp import run_ivp
 from backhoe.sim.plant import COULOMB_EPS, STOP_OMEGA, end_stop_stiffness
 from backhoe.sim.result import Outcomes, SimulationResult, outcomes_of
 from backhoe.sim.rk4 import run_rk4
-from backhoe.sim.setup import INTEGRATORS, RECORDABLE, TRACKING_TOLERANCE, prepare, recorded
+from backhoe.sim.setup import (
+    INTEGRATORS,
+    RECORDABLE,
+    TRACKING_TOLERANCE,
+    batch_threads,
+    prepare,
+    recorded,
+)
 
 ACTUATIONS = ("torque", "hydraulic")
 
@@ -60,6 +67,7 @@ def simulate(
     actuation: str = "torque",
     pressure0=None,
     record="all",
+    threads: int | None = None,
 ) -> SimulationResult:
     """Simulate the machine following a cycle under a controller, or passively.
 
@@ -158,6 +166,11 @@ def simulate(
         pump_pressure, pump_flow, relief_flow, power); the energy audit needs q, qd,
         payload_volume and power.
 
+    threads : int or None
+        Threads a batch of rollouts runs on: None for one per core (``os.cpu_count()``), or
+        an int >= 1, e.g. a Dask worker's own thread count so that workers on one node do
+        not each start a thread per core. One rollout always runs on the calling thread.
+
     Returns
     -------
     SimulationResult
@@ -171,6 +184,7 @@ def simulate(
     """
     if actuation not in ACTUATIONS:
         raise InputError(f"`actuation` must be one of {ACTUATIONS}; got {actuation!r}")
+    threads = batch_threads(threads)
     if isinstance(machine, Machine):
         machine.require_mass_properties("simulate")
     if actuation == "hydraulic":
@@ -180,7 +194,7 @@ def simulate(
                           cycle_loads=cycle_loads, oversample=oversample, rtol=rtol, atol=atol,
                           tracking_tolerance=tracking_tolerance, pressure0=pressure0,
                           force_limits=force_limits, model=model, noise=noise, fast=fast,
-                          record=record)  # fmt: skip
+                          record=record, threads=threads)  # fmt: skip
     if pressure0 is not None:
         raise InputError('`pressure0` is for actuation="hydraulic"')
     keep = recorded(record)
@@ -192,6 +206,7 @@ def simulate(
         fast=fast, oversample=oversample, rtol=rtol, atol=atol,
         tracking_tolerance=tracking_tolerance, record=keep,
     )  # fmt: skip
+    run.threads = threads
     if run.use_fast:
         from backhoe.sim.compiled import run_compiled  # imports numba (0.8 s): only when used
 
@@ -236,7 +251,7 @@ def _result(run, rec) -> SimulationResult:
 
 
 def _hydraulic(machine, cycle, controller, soil, dt, integrator, *, model, noise, fast, record,
-               **kw):  # fmt: skip
+               threads, **kw):  # fmt: skip
     """simulate(actuation="hydraulic"): the circuit drives the cylinders."""
     if model is not None:
         raise InputError("`model` is for the torque controllers; the valve servo uses none")
@@ -246,6 +261,7 @@ def _hydraulic(machine, cycle, controller, soil, dt, integrator, *, model, noise
         raise InputError('`fast` is for actuation="torque" (the hydraulic run picks its kernel)')
     run = hyd.prepare_hydraulic(machine, cycle, controller, soil, dt, integrator, record=record,
                                 **kw)  # fmt: skip
+    run.threads = threads
     with np.errstate(all="ignore"):
         rec = hyd.run_hydraulic(run)
     return hyd.hydraulic_result(run, rec)

@@ -122,9 +122,24 @@ def _simulate(study: Study, rollouts, *, seed: int):
         gains=_gains(study, rollouts, machine.n), model=model,
         noise=float(value(study, first, "noise")), seed=seed, q0=q0,
         tracking_tolerance=np.radians(spec.tracking_tolerance_deg), fast=spec.fast,
-        record=record_for(spec.metrics) or "outcomes", **ground,
+        record=record_for(spec.metrics) or "outcomes", threads=worker_threads(), **ground,
     )  # fmt: skip
     return result, machine
+
+
+def worker_threads() -> int | None:
+    """The Dask worker's own thread count when a task runs on one (its batch then runs on those
+    threads, not on one per core: a LocalCluster of one worker per core would otherwise run
+    cores^2 threads); None elsewhere (one per core)."""
+    try:
+        from distributed import get_worker
+    except ImportError:
+        return None
+    try:
+        worker = get_worker()
+    except ValueError:  # not on a worker
+        return None
+    return int(worker.state.nthreads)
 
 
 def _gains(study: Study, rollouts, n: int):
