@@ -114,6 +114,7 @@ def test_held_joint_exits_3_naming_combinations(logs, tmp_path, capsys):
         (["--decimate", "0"], "--decimate"),
         (["--machine", "no-such-machine"], "no-such-machine"),
         (["--friction", "stiction"], "--friction"),
+        (["--min-speed", "-0.1"], "--min-speed"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(logs, tmp_path, capsys, extra, needle):

@@ -39,6 +39,8 @@ def cmd_identify(args) -> int:
             raise InputError(f"`{flag}` {value!r}: expected a positive number")
     if not 0 < args.rank_tol < 1:
         raise InputError(f"`--rank-tol` {args.rank_tol!r}: expected a number between 0 and 1")
+    if args.min_speed is not None and not (0 <= args.min_speed < float("inf")):
+        raise InputError(f"`--min-speed` {args.min_speed!r}: expected a number >= 0")
     if args.decimate is not None and args.decimate < 1:
         raise InputError(f"`--decimate` {args.decimate}: expected an integer >= 1")
     out = out_dir(args.out)
@@ -48,6 +50,7 @@ def cmd_identify(args) -> int:
             machine, args.log, columns=args.columns, consistent=args.consistent,
             friction=_FRICTION[args.friction], cutoff_hz=args.cutoff_hz, decimate=args.decimate,
             tol=args.rank_tol, regularisation=args.regularisation or REGULARISATION,
+            min_speed=args.min_speed,
         )  # fmt: skip
     files = write_identification(result, out, data, source=source, figures=not args.no_figures)
     _print(result, files)
@@ -127,6 +130,12 @@ def add_parsers(sub) -> None:
         "--regularisation",
         type=float,
         help=f"weight of the consistent fit's prior term (default {REGULARISATION:g})",
+    )
+    p.add_argument(
+        "--min-speed",
+        type=float,
+        help="leave out each joint's equations where its friction's speed is below this "
+        "[rad/s for --friction joint, m/s for cylinder] (default: use all)",
     )
     p.add_argument("--no-figures", action="store_true", help="write no figures")
     p.set_defaults(func=cmd_identify)

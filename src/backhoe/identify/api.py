@@ -19,12 +19,14 @@ identified machine is physical and, for the consistent fit, the solver reports "
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from backhoe.errors import BackhoeError, InputError
+from backhoe.hydraulics.api import cylinder_rates
 from backhoe.identify.base import BaseParameters, base_parameters
 from backhoe.identify.consistent import (
     REGULARISATION,
@@ -46,7 +48,14 @@ from backhoe.identify.signals import filter_log
 from backhoe.machines import load_machine
 from backhoe.model.machine import Machine
 
-__all__ = ["Identification", "identify", "identify_samples", "held_joints", "HELD_RANGE"]
+__all__ = [
+    "Identification",
+    "identify",
+    "identify_samples",
+    "held_joints",
+    "fit_rows",
+    "HELD_RANGE",
+]
 
 # rad: a joint whose (filtered) angle spans less than this peak to peak did not move; what is
 # left is sensor noise, whose rate and acceleration would feed noise (and the Coulomb sign of
@@ -158,6 +167,7 @@ def identify_samples(
     settings: dict | None = None,
     Y=None,
     held_range: float = HELD_RANGE,
+    min_speed: float | None = None,
 ) -> Identification:
     """Identify from prepared samples (filtered angles, their derivatives, filtered torques).
 
@@ -186,6 +196,10 @@ def identify_samples(
         builds it from (q, qd, qdd).
     held_range : float
         Joints whose angle spans less than this [rad] are held (:func:`held_joints`).
+    min_speed : float or None
+        Leave out of the fits the equations of joint j at the samples where its friction's
+        speed is below this: |qd_j| [rad/s] for joint friction, the rod speed |sd_j| [m/s] for
+        cylinder friction (:func:`fit_rows`); None (or 0) uses every equation.
 
     Returns
     -------
@@ -204,9 +218,10 @@ def identify_samples(
         raise InputError(f"tau: expected shape {Y.shape[:2]} like q; got {tau.shape}")
     base = base_parameters(machine, friction=friction)
     Yb = Y[..., base.columns]
+    rows = fit_rows(machine, q, qd, friction, min_speed)
     ols, wls = fit_base(
         Yb, tau, names=base.names, expressions=base.expressions, prior=base.matrix @ prior,
-        tol=tol, warn=False,
+        tol=tol, warn=False, rows=rows,
     )  # fmt: skip
     messages = [
         f"joint {machine.joint_names[j]} spans {spans[j]:.3g} rad, less than {held_range:g} "
@@ -223,9 +238,13 @@ def identify_samples(
     cfit = None
     if consistent:
         cfit = consistent_fit(
-            Y, tau, names=names, prior=prior, sigma=wls.joint_sigma, scales=scales,
-            regularisation=regularisation,
+            Y * rows[..., None], np.where(rows, tau, 0.0), names=names, prior=prior,
+            sigma=wls.joint_sigma, scales=scales, regularisation=regularisation,
         )  # fmt: skip
+        res = np.where(rows, tau - Y @ cfit.pi, 0.0)  # over the equations the fit used
+        cfit = dataclasses.replace(
+            cfit, residual_rms=np.sqrt(np.sum(res**2, axis=0) / np.maximum(rows.sum(axis=0), 1))
+        )
         pi = cfit.pi
         if not cfit.solved:
             messages.append(f"the consistent fit's solver ended with status '{cfit.status}'")
@@ -269,6 +288,8 @@ def identify_samples(
             "rank_tolerance": tol,
             "regularisation": regularisation if consistent else None,
             "samples": N,
+            "min_speed": min_speed or None,
+            "equations_used": int(rows.sum()),
             **(settings or {}),
         },
     )
@@ -285,6 +306,7 @@ def identify(
     decimate: int | None = None,
     tol: float = RANK_TOL,
     regularisation: float = REGULARISATION,
+    min_speed: float | None = None,
 ) -> Identification:
     """Identify a machine's parameters from a log of its motion and actuator pressures.
 
@@ -312,6 +334,9 @@ def identify(
         Relative pivot tolerance of the rank decision.
     regularisation : float
         Weight of the consistent fit's prior term.
+    min_speed : float or None
+        Leave out the equations of joints whose friction speed is below this [rad/s for joint
+        friction, m/s for cylinder friction] (:func:`fit_rows`); None uses every equation.
 
     Returns
     -------
@@ -343,8 +368,31 @@ def identify(
     # the samples as filtered (the held test and the report see the logged motion); Y is held
     return identify_samples(
         machine, f.q, f.qd, f.qdd, f.tau, t=f.t, consistent=consistent, friction=friction,
-        tol=tol, regularisation=regularisation, settings=settings, Y=f.Y,
+        tol=tol, regularisation=regularisation, settings=settings, Y=f.Y, min_speed=min_speed,
     )  # fmt: skip
+
+
+def fit_rows(machine, q, qd, friction, min_speed) -> np.ndarray:
+    """(N, n) bool: the equations the fits use. With `min_speed`, joint j's equation at a
+    sample is left out where its friction's speed (|qd_j| [rad/s] for joint friction, the rod
+    speed |sd_j| [m/s] for cylinder friction) is below it: there the Coulomb term's smooth sign
+    of the filtered motion differs from the filtered measurement's (a reversal the filter
+    smears, a rod that stops and oscillates), which biases the friction and, through it, the
+    inertial estimates (docs/identification.md, "Low speeds")."""
+    q = np.asarray(q, dtype=float)
+    rows = np.ones(q.shape, dtype=bool)
+    if min_speed is None or min_speed == 0:
+        return rows
+    if isinstance(min_speed, bool) or not np.isfinite(min_speed) or min_speed < 0:
+        raise InputError(f"`min_speed` must be a finite number >= 0; got {min_speed!r}")
+    if friction is None:
+        raise InputError("`min_speed` selects samples by the friction's speed: give `friction`")
+    qd = np.asarray(qd, dtype=float)
+    if friction == "joint":
+        return np.abs(qd) >= min_speed
+    speed = np.abs(cylinder_rates(machine, q, qd))  # (N, 3): boom, arm, bucket
+    rows[:, -3:] = speed >= min_speed  # a swing joint has no cylinder: all its rows stay
+    return rows
 
 
 def held_joints(q, held_range: float = HELD_RANGE) -> tuple[int, ...]:

@@ -142,6 +142,7 @@ def fit_base(
     weighted: bool = True,
     tol: float = RANK_TOL,
     warn: bool = True,
+    rows=None,
 ) -> tuple[BaseFit, BaseFit]:
     """Ordinary and weighted least squares of the base parameters.
 
@@ -161,6 +162,9 @@ def fit_base(
         Relative pivot tolerance of the rank decision (:data:`RANK_TOL`).
     warn : bool
         Issue an :class:`IdentificationWarning` naming unexcited combinations.
+    rows : array_like of bool, (N, n), or None
+        The equations (sample, joint) the fits use; None: all. Residuals and sigmas are those
+        of the rows used.
 
     Returns
     -------
@@ -169,15 +173,19 @@ def fit_base(
     """
     Yb, tau, prior = _checked(Yb, tau, prior, names, expressions)
     N, n, b = Yb.shape
+    rows = np.ones((N, n), dtype=bool) if rows is None else np.asarray(rows, dtype=bool)
+    if rows.shape != (N, n):
+        raise InputError(f"rows: expected shape ({N}, {n}) like tau; got {rows.shape}")
+    Yb, tau = Yb * rows[..., None], np.where(rows, tau, 0.0)  # a left-out row: 0 = 0
     rank, kept = numerical_rank(Yb.reshape(N * n, b), tol)
     fitted = np.zeros(b, dtype=bool)
     fitted[kept] = True
     if rank == 0:
         raise InputError("the log excites no base parameter: every regressor column is zero")
-    if N * n <= rank:
+    if rows.sum() <= rank:
         raise InputError(
-            f"the log has {N} samples x {n} joints = {N * n} equations for {rank} base "
-            "parameters; expected more equations than parameters"
+            f"the log has {int(rows.sum())} equations (of {N} samples x {n} joints) for {rank} "
+            "base parameters; expected more equations than parameters"
         )
     if warn and rank < b:
         held = ", ".join(e for e, f in zip(expressions, fitted, strict=True) if not f)
@@ -189,30 +197,32 @@ def fit_base(
         )
     common = dict(names=tuple(names), expressions=tuple(expressions), tol=tol, rank=rank)
     ones = np.ones(n)
-    ols = _solve(Yb, tau, prior, fitted, ones, weighted=False, **common)
+    ols = _solve(Yb, tau, prior, fitted, ones, rows, weighted=False, **common)
     if not weighted:
         return ols, ols
     sigma = ols.joint_sigma
     if np.any(sigma <= 0):
         sigma = np.where(sigma > 0, sigma, max(float(sigma.max()), 1e-300))
-    wls = _solve(Yb, tau, prior, fitted, sigma, weighted=True, **common)
+    wls = _solve(Yb, tau, prior, fitted, sigma, rows, weighted=True, **common)
     return ols, wls
 
 
-def _solve(Yb, tau, prior, fitted, sigma, *, weighted, names, expressions, tol, rank):
+def _solve(Yb, tau, prior, fitted, sigma, rows, *, weighted, names, expressions, tol, rank):
     N, n, b = Yb.shape
     w = 1.0 / sigma
+    use = rows.reshape(N * n)
     rhs = tau - Yb[:, :, ~fitted] @ prior[~fitted]
-    A = (Yb[:, :, fitted] * w[None, :, None]).reshape(N * n, rank)
-    y = (rhs * w).reshape(N * n)
+    A = (Yb[:, :, fitted] * w[None, :, None]).reshape(N * n, rank)[use]
+    y = (rhs * w).reshape(N * n)[use]
     x, *_ = np.linalg.lstsq(A, y, rcond=None)
     beta = prior.copy()
     beta[fitted] = x
-    res = tau - Yb @ beta  # (N, n)
-    rms = np.sqrt(np.mean(res**2, axis=0))
-    dof = N * n - rank
+    res = np.where(rows, tau - Yb @ beta, 0.0)  # (N, n), the rows used
+    count = rows.sum(axis=0)  # (n,) equations per joint
+    rms = np.sqrt(np.sum(res**2, axis=0) / np.maximum(count, 1))
+    dof = int(use.sum()) - rank
     # per-joint residual variance with the joint's share of the parameters (Gautier 1997)
-    joint_sigma = np.sqrt(np.sum(res**2, axis=0) / (N - rank / n))
+    joint_sigma = np.sqrt(np.sum(res**2, axis=0) / np.maximum(count - rank / n, 1.0))
     s2 = float(np.sum((res * w) ** 2) / dof)
     _, sv, _ = np.linalg.svd(A, full_matrices=False)
     norms = np.linalg.norm(A, axis=0)
