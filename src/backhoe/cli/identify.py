@@ -80,6 +80,9 @@ def _print(r, files) -> None:
     print(
         f"  condition number {w.condition:.3g} (scaled columns {w.condition_scaled:.3g}), {w.samples} samples, cut-off {r.settings.get('cutoff_hz', float('nan')):.3g} Hz"
     )
+    if r.settings.get("min_speed"):
+        used, total = r.settings["equations_used"], r.tau.size
+        print(f"  {used} of {total} equations used (friction speed >= {r.settings['min_speed']:g})")
     for msg in r.messages:
         print(f"  warning: {msg}", file=sys.stderr)
     for path in files:

@@ -55,6 +55,9 @@ def report_markdown(data: dict) -> str:
         f"(columns scaled to unit norm: {_num(w['condition_scaled'], '.3g')})"
     )
     lines.append(f"- samples {data['settings'].get('samples')}, friction model {data['friction']}")
+    if data["settings"].get("min_speed"):
+        lines.append(f"- equations used {data['settings']['equations_used']} (the rest below the "
+                     f"friction speed {data['settings']['min_speed']:g})")  # fmt: skip
     for msg in data["messages"]:
         lines.append(f"- warning: {msg}")
     lines += ["", "## Base parameters", "", "```"]
