@@ -16,7 +16,6 @@ each row depends only on its design, so any number of workers gives the same tab
 from __future__ import annotations
 
 import copy
-import csv
 import itertools
 import math
 import os
@@ -39,6 +38,7 @@ from backhoe.hydraulics.ratings import max_digging_force, positioned_digging_for
 from backhoe.machines import machine_from_dict, preset_names
 from backhoe.model.base import Finite, StrictModel
 from backhoe.model.files import preset_folder, read_toml, read_toml_path
+from backhoe.model.tables import write_table
 
 __all__ = [
     "Metric",
@@ -745,41 +745,5 @@ def write_results(result: SweepResult, path) -> Path:
     Path
         The file written.
     """
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in (".csv", ".parquet"):
-        raise InputError(
-            f"`out` {short_repr(str(path))} must end in .csv or .parquet; got {suffix or 'none'}"
-        )
     cols = {c: [r.get(c) for r in result.rows] for c in result.columns}
-    if suffix == ".parquet":
-        try:
-            import pyarrow as pa
-            import pyarrow.parquet as pq
-        except ImportError:
-            raise InputError(
-                "writing Parquet needs pyarrow: pip install 'backhoe[parquet]' (or use .csv)"
-            ) from None
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if suffix == ".parquet":
-            pq.write_table(pa.table(cols), path)
-        else:
-            with path.open("w", newline="", encoding="utf-8") as fh:
-                w = csv.writer(fh)
-                w.writerow(result.columns)
-                for r in result.rows:
-                    w.writerow([_cell(r.get(c)) for c in result.columns])
-    except OSError as err:
-        raise InputError(
-            f"`out` {short_repr(str(path))} cannot be written ({err.strerror})"
-        ) from None
-    return path
-
-
-def _cell(v) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return repr(v)  # exact: reads back to the same float
-    return str(v)
+    return write_table(path, cols, field="out")

@@ -16,9 +16,7 @@ identification should recover.
 
 from __future__ import annotations
 
-import csv
 import math
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +29,7 @@ from backhoe.identify.parameters import machine_with_parameters, standard_parame
 from backhoe.identify.torques import chamber_pressures, cylinder_force_from_pressures, joint_torques
 from backhoe.model.friction import COULOMB_EPS, CYLINDER_COULOMB_EPS
 from backhoe.model.hydraulics import CYLINDER_NAMES
+from backhoe.model.tables import write_table
 
 __all__ = [
     "Friction",
@@ -205,34 +204,9 @@ def _columns(machine, t, q, pressure, swing_torque) -> dict[str, np.ndarray]:
 def write_columns(path, columns: dict[str, np.ndarray]) -> Path:
     """Write equal-length float columns as CSV (``repr`` of each float: it reads back exactly)
     or Parquet (float64; needs pyarrow, the extra 'parquet'), by the path's suffix."""
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in (".csv", ".parquet"):
-        raise InputError(f"`path` {short_repr(os.fspath(path))} must end in .csv or .parquet")
-    names = list(columns)
-    data = [np.asarray(columns[c], dtype=float) for c in names]
-    if suffix == ".parquet":
-        try:
-            import pyarrow as pa
-            import pyarrow.parquet as pq
-        except ImportError:
-            raise InputError(
-                "writing Parquet needs pyarrow: pip install 'backhoe[parquet]' (or use .csv)"
-            ) from None
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if suffix == ".parquet":
-            pq.write_table(pa.table(dict(zip(names, data, strict=True))), path)
-        else:
-            with path.open("w", newline="", encoding="utf-8") as fh:
-                w = csv.writer(fh)
-                w.writerow(names)
-                w.writerows(zip(*(map(repr, col.tolist()) for col in data), strict=True))
-    except OSError as err:
-        raise InputError(
-            f"`path` {short_repr(os.fspath(path))} cannot be written ({err.strerror})"
-        ) from None
-    return path
+    return write_table(
+        path, {c: np.asarray(v, dtype=float).tolist() for c, v in columns.items()}, field="path"
+    )
 
 
 def log_from_simulation(
