@@ -8,12 +8,16 @@ Every array is batched along B episodes; units SI, angles in radians.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from backhoe.env.fast import KernelSteps, numba_available
-from backhoe.env.outcome import step_outcome
+from backhoe.env.outcome import (
+    ENERGY_FLOOR,
+    RELIEF_PENALTY,
+    STOP_PENALTY,
+    set_timing_and_reward,
+    step_outcome,
+)
 from backhoe.env.spool import SpoolTask
 from backhoe.errors import InputError
 from backhoe.hydraulics.api import joint_limits
@@ -27,9 +31,6 @@ __all__ = ["Task", "make_task", "ACTIONS", "ENERGY_FLOOR", "RELIEF_PENALTY", "ST
            "ANGLE_MARGIN", "FORCE_BOUND"]  # fmt: skip
 
 ACTIONS = ("torque", "force", "spool")
-ENERGY_FLOOR = 100.0  # J: added to a step's energy in the reward's denominator
-RELIEF_PENALTY = 0.1  # reward per cylinder and sample at its relief limit
-STOP_PENALTY = 0.1  # reward per joint and sample past its stroke end
 RATE_BOUND = 50.0  # rad/s: |qd| beyond it ends an episode (terminated: a blow-up)
 ANGLE_MARGIN = 1.0  # rad: q beyond the stroke-limited range by this ends an episode
 FORCE_BOUND = 1e7  # N: the observation's bound of the tip (soil) force components
@@ -66,17 +67,10 @@ class Task:
             raise InputError(f"`normalize` must be True or False; got {normalize!r}")
         self.m, self.n, self.k, self.B = m, m.n, m.n - 3, int(B)
         self.action, self.normalize = action, normalize
-        dt = real("dt", dt, low=0.0)
-        period = dt if control_period is None else real("control_period", control_period, low=0.0)
-        self.sub = round(period / dt)
-        if self.sub < 1 or not math.isclose(self.sub * dt, period, rel_tol=1e-9):
-            raise InputError(f"`control_period` must be a whole multiple of `dt` {dt:g} s; "
-                             f"got {period!r}")  # fmt: skip
-        self.start_noise = real("start_noise", start_noise, low=0.0, strict=False)
-        self.energy_floor = real("energy_floor", energy_floor, low=0.0)
-        self.relief_penalty = real("relief_penalty", relief_penalty, low=0.0, strict=False)
-        self.stop_penalty = real("stop_penalty", stop_penalty, low=0.0, strict=False)
-        self.terminate_full = bool(terminate_full)
+        dt = set_timing_and_reward(
+            self, dt, control_period, start_noise=start_noise, energy_floor=energy_floor,
+            relief_penalty=relief_penalty, stop_penalty=stop_penalty, terminate_full=terminate_full,
+        )  # fmt: skip
         if cycle is None and q0 is None:
             raise InputError("without a `cycle`, give the start pose `q0` [rad] (n,)")
         if cycle is None and episode_length is None:
@@ -105,7 +99,7 @@ class Task:
         self.steps = (N - 1) // self.sub  # control steps per episode
         if self.steps < 1:
             raise InputError(f"the episode ({self.run.t_grid[N - 1]:g} s) is shorter than one "
-                             f"`control_period` {period:g} s")  # fmt: skip
+                             f"`control_period` {self.sub * dt:g} s")  # fmt: skip
         self.deriv = rk4.stage(self.run)
         self.lo, self.hi = joint_limits(m).T
         hyd = m.hydraulics.cylinders

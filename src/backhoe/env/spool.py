@@ -13,7 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from backhoe.env.outcome import step_outcome
+from backhoe.env.outcome import (
+    ENERGY_FLOOR,
+    RELIEF_PENALTY,
+    STOP_PENALTY,
+    set_timing_and_reward,
+    step_outcome,
+)
 from backhoe.errors import InputError
 from backhoe.hydraulics.api import joint_limits
 from backhoe.machines import load_machine
@@ -38,8 +44,8 @@ class SpoolTask:
     def __init__(self, B=1, *, machine="mini-backhoe", soil="loam", terrain="flat:-0.8",
                  soil_model=None, cycle="work-cycle", q0=None, dt=1e-3, control_period=None,
                  episode_length=None, action="spool", normalize=True, torque_scale=None,
-                 force_limits=True, end_stops=True, start_noise=0.0, energy_floor=100.0,
-                 relief_penalty=0.1, stop_penalty=0.1, terminate_full=True, fast=None,
+                 force_limits=True, end_stops=True, start_noise=0.0, energy_floor=ENERGY_FLOOR,
+                 relief_penalty=RELIEF_PENALTY, stop_penalty=STOP_PENALTY, terminate_full=True, fast=None,
                  pressure0=None):  # fmt: skip
         m = load_machine(machine) if isinstance(machine, str) else machine
         if torque_scale is not None or normalize is not True:
@@ -48,17 +54,10 @@ class SpoolTask:
         if fast not in (None, True, False):
             raise InputError(f"`fast` must be None, True or False; got {fast!r}")
         self.m, self.n, self.k, self.B, self.action = m, m.n, 0, int(B), "spool"
-        dt = real("dt", dt, low=0.0)
-        period = dt if control_period is None else real("control_period", control_period, low=0.0)
-        self.sub = round(period / dt)
-        if self.sub < 1 or not np.isclose(self.sub * dt, period, rtol=1e-9, atol=0):
-            raise InputError(f"`control_period` must be a whole multiple of `dt` {dt:g} s; "
-                             f"got {period!r}")  # fmt: skip
-        self.start_noise = real("start_noise", start_noise, low=0.0, strict=False)
-        self.energy_floor = real("energy_floor", energy_floor, low=0.0)
-        self.relief_penalty = real("relief_penalty", relief_penalty, low=0.0, strict=False)
-        self.stop_penalty = real("stop_penalty", stop_penalty, low=0.0, strict=False)
-        self.terminate_full = bool(terminate_full)
+        dt = set_timing_and_reward(
+            self, dt, control_period, start_noise=start_noise, energy_floor=energy_floor,
+            relief_penalty=relief_penalty, stop_penalty=stop_penalty, terminate_full=terminate_full,
+        )  # fmt: skip
         if cycle is None and (q0 is None or episode_length is None):
             raise InputError("without a `cycle`, give `q0` [rad] (n,) and `episode_length` [s]")
         if soil is None and terrain is not None:
@@ -77,7 +76,9 @@ class SpoolTask:
                                                                  low=0.0) + 1e-9 * dt)))  # fmt: skip
         self.steps = (N - 1) // self.sub
         if self.steps < 1:
-            raise InputError(f"the episode is shorter than one `control_period` {period:g} s")
+            raise InputError(
+                f"the episode is shorter than one `control_period` {self.sub * dt:g} s"
+            )
         self.fast = fast if fast is not None else kernel.available()
         unit = self.run.plant.unit if self.run.soil is not None else None
         self.entry = hyd.entries(m, unit, compiled=self.fast).run
