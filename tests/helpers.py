@@ -93,3 +93,21 @@ def run_cli(capsys, *argv):
         code = stop.code
     out = capsys.readouterr()
     return code, out.out, out.err
+
+
+def sum_of_sines(t, mid, amplitude, omega, phase, hold=None):
+    """(q, qd, qdd), each (N, n): q_j = mid_j + sum_k a_jk sin(w_jk t + ph_jk) and its exact
+    derivatives, for t (N,) [s], mid (n,) [rad], amplitude, omega [rad/s], phase (n, k);
+    joint `hold` (an index) sits at its mid at rest."""
+    amplitude, omega, phase = (np.asarray(x, dtype=float) for x in (amplitude, omega, phase))
+    n = amplitude.shape[0]
+    q, qd, qdd = (np.zeros((t.size, n)) for _ in range(3))
+    for j in range(n):
+        for a, w, ph in zip(amplitude[j], omega[j], phase[j], strict=True):
+            q[:, j] += a * np.sin(w * t + ph)
+            qd[:, j] += a * w * np.cos(w * t + ph)
+            qdd[:, j] -= a * w * w * np.sin(w * t + ph)
+        q[:, j] += mid[j]
+    if hold is not None:
+        q[:, hold], qd[:, hold], qdd[:, hold] = mid[hold], 0.0, 0.0
+    return q, qd, qdd

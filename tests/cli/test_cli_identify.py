@@ -10,6 +10,7 @@ import json
 
 import numpy as np
 import pytest
+from helpers import sum_of_sines
 
 import backhoe
 from backhoe.cli.main import main
@@ -22,17 +23,11 @@ def _multisine(machine, hold=None, fs=100.0, T=20.0):
     lim = backhoe.joint_limits(machine)
     t = np.arange(0.0, T, 1.0 / fs)
     mid, amp = lim.mean(axis=1), 0.35 * (lim[:, 1] - lim[:, 0])
-    q, qd, qdd = (np.zeros((t.size, machine.n)) for _ in range(3))
-    for j in range(machine.n):
-        for k, f in enumerate((0.23, 0.51, 0.89)):
-            a, w, ph = amp[j] / 3, 2 * np.pi * f * (1 + 0.17 * j), 1.3 * k + j
-            q[:, j] += a * np.sin(w * t + ph)
-            qd[:, j] += a * w * np.cos(w * t + ph)
-            qdd[:, j] -= a * w * w * np.sin(w * t + ph)
-        q[:, j] += mid[j]
-    if hold is not None:
-        q[:, hold], qd[:, hold], qdd[:, hold] = mid[hold], 0.0, 0.0
-    return t, q, qd, qdd
+    freqs, joints = (0.23, 0.51, 0.89), range(machine.n)
+    a = [[amp[j] / 3] * 3 for j in joints]
+    w = [[2 * np.pi * f * (1 + 0.17 * j) for f in freqs] for j in joints]
+    ph = [[1.3 * k + j for k in range(3)] for j in joints]
+    return (t, *sum_of_sines(t, mid, a, w, ph, hold))
 
 
 @pytest.fixture(scope="module")

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import sum_of_sines
 
 import backhoe
 from backhoe.errors import MachineFileError
@@ -43,17 +44,11 @@ def multisine(machine, *, fs=200.0, T=40.0, seed=0, hold=None):
     t = np.arange(0.0, T, 1.0 / fs)
     rng = np.random.default_rng(seed)
     mid, amp = lim.mean(axis=1), 0.35 * (lim[:, 1] - lim[:, 0])
-    q, qd, qdd = (np.zeros((t.size, machine.n)) for _ in range(3))
-    for j in range(machine.n):
-        for f in (0.21, 0.47, 0.83):  # Hz
-            a, ph, w = amp[j] / 3, rng.uniform(0, 2 * np.pi), 2 * np.pi * f * (1 + 0.17 * j)
-            q[:, j] += a * np.sin(w * t + ph)
-            qd[:, j] += a * w * np.cos(w * t + ph)
-            qdd[:, j] -= a * w * w * np.sin(w * t + ph)
-        q[:, j] += mid[j]
-    if hold is not None:
-        q[:, hold], qd[:, hold], qdd[:, hold] = mid[hold], 0.0, 0.0
-    return t, q, qd, qdd
+    freqs, joints = (0.21, 0.47, 0.83), range(machine.n)  # Hz
+    a = [[amp[j] / 3] * 3 for j in joints]
+    w = [[2 * np.pi * f * (1 + 0.17 * j) for f in freqs] for j in joints]
+    ph = [[rng.uniform(0, 2 * np.pi) for _ in freqs] for _ in joints]
+    return (t, *sum_of_sines(t, mid, a, w, ph, hold))
 
 
 def designed(machine):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import sum_of_sines
 
 import backhoe
 from backhoe.identify import consistent as cs
@@ -41,18 +42,12 @@ def _trajectory(m, N=800, T=20.0, hold=None, seed=0):
     t = np.linspace(0.0, T, N)
     lo, hi = m.q_limits[:, 0], m.q_limits[:, 1]
     mid, amp = 0.5 * (lo + hi), 0.3 * (hi - lo)
-    q, qd, qdd = (np.zeros((N, m.n)) for _ in range(3))
-    for j in range(m.n):
-        for w in (0.31, 0.73, 1.17):
-            a, ph = amp[j] / 3 * rng.uniform(0.5, 1.0), rng.uniform(0, 2 * np.pi)
-            wj = w * (1 + 0.13 * j)
-            q[:, j] += a * np.sin(wj * t + ph)
-            qd[:, j] += a * wj * np.cos(wj * t + ph)
-            qdd[:, j] -= a * wj**2 * np.sin(wj * t + ph)
-        q[:, j] += mid[j]
-    if hold is not None:
-        q[:, hold], qd[:, hold], qdd[:, hold] = mid[hold], 0.0, 0.0
-    return q, qd, qdd
+    a, ph = np.zeros((m.n, 3)), np.zeros((m.n, 3))
+    for j in range(m.n):  # the draws in the order amplitude, phase per sine
+        for k in range(3):
+            a[j, k], ph[j, k] = amp[j] / 3 * rng.uniform(0.5, 1.0), rng.uniform(0, 2 * np.pi)
+    w = [[w * (1 + 0.13 * j) for w in (0.31, 0.73, 1.17)] for j in range(m.n)]
+    return sum_of_sines(t, mid, a, w, ph, hold)
 
 
 @pytest.fixture(scope="module")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import sum_of_sines
 
 import backhoe
 from backhoe.errors import InputError
@@ -31,16 +32,10 @@ def _motion(m, N=3000, T=60.0):
     t = np.linspace(0.0, T, N)
     lo, hi = m.q_limits[:, 0], m.q_limits[:, 1]
     mid, amp = 0.5 * (lo + hi), 0.25 * (hi - lo)
-    q, qd, qdd = (np.zeros((N, 3)) for _ in range(3))
-    for j in range(3):
-        for k, w in enumerate((0.21, 0.47, 0.83)):
-            a, ph = amp[j] / 3, 1.3 * j + 2.1 * k
-            wj = w * (1 + 0.11 * j)
-            q[:, j] += a * np.sin(wj * t + ph)
-            qd[:, j] += a * wj * np.cos(wj * t + ph)
-            qdd[:, j] -= a * wj**2 * np.sin(wj * t + ph)
-        q[:, j] += mid[j]
-    return t, q, qd, qdd
+    a = [[amp[j] / 3] * 3 for j in range(3)]
+    w = [[w * (1 + 0.11 * j) for w in (0.21, 0.47, 0.83)] for j in range(3)]
+    ph = [[1.3 * j + 2.1 * k for k in range(3)] for j in range(3)]
+    return (t, *sum_of_sines(t, mid, a, w, ph))
 
 
 @pytest.fixture(scope="module")
